@@ -1,0 +1,29 @@
+# Two commands: `make demo` and `make test`. Both bootstrap .venv (idempotent).
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.pv_gait-installed
+# rclpy needs a writable log directory; keep it inside the checkout.
+export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
+
+.PHONY: demo test experiment bench clean
+
+$(STAMP): setup.py setup.cfg package.xml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/pv-gait demo
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q test
+
+experiment: $(STAMP)
+	$(BIN)/pv-gait experiment all --out results
+
+bench: $(STAMP)
+	$(BIN)/pv-gait bench
+
+clean:
+	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis

@@ -1,0 +1,274 @@
+"""The paper's experiments (Section 4.2): Figures 4, 5, 6 and the memory comparison.
+
+``pv-gait experiment {fig4,fig5,fig6,memory,all}`` runs every (experiment,
+algorithm, seed) in parallel processes, each deterministic per seed, and
+writes curves.csv, one PNG per figure, summary.json and summary.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.learners import PVConfig, QConfig
+from pv_gait.runner import make_learner, run
+from pv_gait.stats import first_crossing, mean_ci95
+from pv_gait.task import OPTIMAL_AVERAGE, TaskConfig
+
+#: Rewards are kept as means over bins of this many steps.
+BIN = 100
+#: Moving-average window of steps_to_90pct, in steps.
+CROSSING_WINDOW = 1000
+#: Fraction of the run, at its end, that final_mean averages over.
+FINAL_FRACTION = 0.1
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One curve of a figure: an algorithm with its configuration."""
+
+    label: str
+    algorithm: str
+    task: TaskConfig = field(default_factory=TaskConfig)
+    pv: PVConfig = field(default_factory=PVConfig)
+    q: QConfig = field(default_factory=QConfig)
+    steps_factor: int = 1
+    """Run length as a multiple of the experiment's horizon."""
+
+
+def experiment_arms(name: str) -> list[Arm]:
+    """The curves of each experiment."""
+    k6 = TaskConfig(n_irrelevant=6)
+    arms = {
+        "fig4": [
+            Arm("pv", "pv"),
+            Arm("qlearning", "qlearning"),
+            Arm("handcoded", "handcoded"),
+            Arm("qlearning_10x", "qlearning", steps_factor=10),
+        ],
+        "fig5": [Arm("pv", "pv", task=k6), Arm("qlearning", "qlearning", task=k6)],
+        "fig6": [Arm("pv", "pv"), Arm("pv_order1", "pv", pv=PVConfig(generate_views=False))],
+    }
+    if name not in arms:
+        raise ValueError(f"unknown experiment {name!r}; choose from {sorted(arms)} or memory/all")
+    return arms[name]
+
+
+@dataclass
+class ArmRun:
+    """Result of one arm on one seed."""
+
+    experiment: str
+    label: str
+    seed: int
+    binned: np.ndarray
+    vetoes: int
+    values_stored: int
+    seconds: float
+    steps: int
+
+
+def _run_one(job: tuple[str, Arm, int, int]) -> ArmRun:
+    experiment, arm, seed, steps = job
+    steps *= arm.steps_factor
+    result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q)
+    binned = result.rewards[: steps - steps % BIN].reshape(-1, BIN).mean(axis=1)
+    return ArmRun(experiment, arm.label, seed, binned, result.vetoes, result.values_stored, result.seconds, steps)
+
+
+def memory_table() -> list[dict[str, Any]]:
+    """Values stored by PV and Q-learning, with the paper's accounting, for K = 0 and 6."""
+    rows = []
+    for k in (0, 6):
+        rng = np.random.default_rng(0)
+        pv = make_learner("pv", k, rng).values_stored
+        q = make_learner("qlearning", k, rng).values_stored
+        rows.append({"n_irrelevant": k, "pv_values": pv, "qlearning_values": q, "ratio": pv / q})
+    return rows
+
+
+def summarise(runs: list[ArmRun], horizon: int) -> dict[str, dict[str, Any]]:
+    """Per arm: final_mean, final_ci95, steps_to_90pct and the rest of summary.json."""
+    out: dict[str, dict[str, Any]] = {}
+    for label in dict.fromkeys(r.label for r in runs):
+        group = sorted((r for r in runs if r.label == label), key=lambda r: r.seed)
+        curves = np.stack([r.binned for r in group])
+        n_final = max(1, int(round(curves.shape[1] * FINAL_FRACTION)))
+        finals = curves[:, -n_final:].mean(axis=1)
+        mean, half = mean_ci95(finals)
+        crossing = first_crossing(curves.mean(axis=0), 0.9 * OPTIMAL_AVERAGE, CROSSING_WINDOW // BIN)
+        out[label] = {
+            "steps": group[0].steps,
+            "seeds": len(group),
+            "final_mean": round(float(mean), 3),
+            "final_ci95": None if np.isnan(half) else round(float(half), 3),
+            "steps_to_90pct": None if crossing is None else crossing * BIN,
+            "values_stored": group[0].values_stored,
+            "vetoes_per_1000_steps": round(1000 * float(np.mean([r.vetoes / r.steps for r in group])), 2),
+            "steps_per_second": round(float(np.median([r.steps / r.seconds for r in group]))),
+        }
+    return out
+
+
+def write_curves(runs: list[ArmRun], path: Path, window: int) -> None:
+    """curves.csv: per experiment, arm and window, mean and 95% CI across seeds."""
+    per = window // BIN
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["experiment", "algorithm", "step", "mean", "ci95_low", "ci95_high", "n_seeds"])
+        keys = dict.fromkeys((r.experiment, r.label) for r in runs)
+        for experiment, label in keys:
+            curves = np.stack([r.binned for r in runs if r.experiment == experiment and r.label == label])
+            usable = curves.shape[1] - curves.shape[1] % per
+            windows = curves[:, :usable].reshape(curves.shape[0], -1, per).mean(axis=2)
+            mean, half = mean_ci95(windows)
+            for k in range(windows.shape[1]):
+                h = 0.0 if np.isnan(half[k]) else half[k]
+                writer.writerow([experiment, label, (k + 1) * window, f"{mean[k]:.4f}",
+                                 f"{mean[k] - h:.4f}", f"{mean[k] + h:.4f}", curves.shape[0]])
+
+
+TITLES = {
+    "fig4": "Figure 4: partial views vs Q-learning vs hand-coded gait",
+    "fig5": "Figure 5: with 6 irrelevant random features",
+    "fig6": "Figure 6: with and without partial view generation",
+}
+
+
+def plot_experiment(name: str, runs: list[ArmRun], horizon: int, path: Path, window: int) -> None:
+    """One PNG in the style of the paper's plots: average reward per window vs steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    per = window // BIN
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for label in dict.fromkeys(r.label for r in runs):
+        curves = np.stack([r.binned for r in runs if r.label == label])
+        usable = min(curves.shape[1], horizon // BIN)
+        usable -= usable % per
+        windows = curves[:, :usable].reshape(curves.shape[0], -1, per).mean(axis=2)
+        mean, half = mean_ci95(windows)
+        x = (np.arange(windows.shape[1]) + 1) * window
+        line, = ax.plot(x, mean, label=label.replace("_", " "))
+        if not np.all(np.isnan(half)):
+            ax.fill_between(x, mean - half, mean + half, color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.axhline(OPTIMAL_AVERAGE, color="grey", linestyle="--", linewidth=0.8, label="optimum (25)")
+    ax.set_xlabel("steps")
+    ax.set_ylabel(f"average reward per {window} steps")
+    ax.set_title(TITLES.get(name, name), fontsize=10)
+    ax.set_ylim(-50, 30)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of what produced the numbers."""
+    import matplotlib
+
+    from pv_gait import __version__
+
+    return {"pv_gait": __version__, "python": platform.python_version(), "numpy": np.__version__,
+            "matplotlib": matplotlib.__version__, "machine": platform.machine(), "system": platform.system()}
+
+
+def _markdown(summary: dict[str, Any]) -> str:
+    lines = ["# Experiment summary", "",
+             f"Seeds: {summary['seeds']}; horizon: {summary['steps']} steps; final = last "
+             f"{int(FINAL_FRACTION * 100)}% of each run; steps_to_90pct = first step at which the "
+             f"{CROSSING_WINDOW}-step moving average of the mean curve reaches 22.5.", ""]
+    for name, arms in summary["experiments"].items():
+        lines += [f"## {name}", "", "| algorithm | steps | final_mean | final_ci95 | steps_to_90pct | values_stored | vetoes/1000 | steps/s |",
+                  "|---|---:|---:|---:|---:|---:|---:|---:|"]
+        for label, s in arms.items():
+            lines.append(f"| {label} | {s['steps']} | {s['final_mean']:.2f} | {s['final_ci95']} | {s['steps_to_90pct']} "
+                         f"| {s['values_stored']:,} | {s['vetoes_per_1000_steps']} | {s['steps_per_second']:,} |")
+        lines.append("")
+    if summary.get("memory"):
+        lines += ["## memory", "", "| K | PV values | Q-learning values | ratio |", "|---:|---:|---:|---:|"]
+        for row in summary["memory"]:
+            lines.append(f"| {row['n_irrelevant']} | {row['pv_values']:,} | {row['qlearning_values']:,} | {row['ratio']:.4%} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Path, progress: bool = True) -> dict[str, Any]:
+    """Run the named experiments and write every output file into ``out``."""
+    from tqdm import tqdm
+
+    if steps < 10 * BIN:
+        raise ValueError(f"--steps must be at least {10 * BIN}")
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [n for n in names if n != "memory"]
+    jobs_list = [(name, arm, seed, steps) for name in figures for arm in experiment_arms(name) for seed in range(seeds)]
+    # Longest first, so the pool is not left waiting for one long run at the end.
+    jobs_list.sort(key=lambda j: -j[1].steps_factor)
+    runs: list[ArmRun] = []
+    started = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_run_one, job) for job in jobs_list]
+        for future in tqdm(as_completed(futures), total=len(futures), unit="run", disable=not progress):
+            runs.append(future.result())
+    window = max(BIN, (steps // 50) // BIN * BIN)
+    summary: dict[str, Any] = {"seeds": seeds, "steps": steps, "experiments": {}, "memory": None,
+                               "parameters": {}, "versions": software_versions(),
+                               "wall_clock_seconds": round(time.perf_counter() - started, 1)}
+    if runs:
+        write_curves(runs, out / "curves.csv", window)
+    for name in figures:
+        mine = [r for r in runs if r.experiment == name]
+        summary["experiments"][name] = summarise(mine, steps)
+        summary["parameters"][name] = {arm.label: {"algorithm": arm.algorithm, "task": asdict(arm.task),
+                                                   **({"pv": asdict(arm.pv)} if arm.algorithm == "pv" else {}),
+                                                   **({"q": asdict(arm.q)} if arm.algorithm == "qlearning" else {}),
+                                                   "steps": steps * arm.steps_factor}
+                                       for arm in experiment_arms(name)}
+        plot_experiment(name, mine, steps, out / f"{name}.png", window)
+    if "memory" in names:
+        summary["memory"] = memory_table()
+    summary["seed_list"] = list(range(seeds))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.md").write_text(_markdown(summary))
+    return summary
+
+
+EXPERIMENTS = ("fig4", "fig5", "fig6", "memory")
+DEFAULT_STEPS = 50000
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    """``pv-gait experiment``."""
+    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
+    summary = run_experiments(names, args.seeds, args.steps, args.jobs, Path(args.out), progress=not args.quiet)
+    print((Path(args.out) / "summary.md").read_text())
+    print(f"wrote {args.out}/ (curves.csv, summary.json, summary.md"
+          + "".join(f", {n}.png" for n in names if n != "memory") + f") in {summary['wall_clock_seconds']} s")
+    return 0
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``experiment`` on the pv-gait command line."""
+    from pv_gait.cli import _positive_int
+
+    p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
+    p.add_argument("name", choices=(*EXPERIMENTS, "all"))
+    p.add_argument("--seeds", type=_positive_int, default=20, help="seeds per algorithm (default 20)")
+    p.add_argument("--steps", type=_positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
+    p.add_argument("--jobs", type=_positive_int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--out", default="results", help="output directory (default results/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_experiment)
+

@@ -1,0 +1,57 @@
+"""What every learner offers, so that one loop drives them all."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """A controller that picks one of ``n_actions`` joint actions from a feature vector.
+
+    ``learn`` takes a whole transition, so the same call serves on-line
+    learning and learning from recorded transitions (off-policy, from a bag).
+    """
+
+    n_features: int
+    n_actions: int
+
+    def act(self, features: np.ndarray) -> int:
+        """The action to execute in the situation described by ``features``."""
+        ...
+
+    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
+        """Update from one transition (features, action, reward, next_features)."""
+        ...
+
+    @property
+    def values_stored(self) -> int:
+        """Values the learner stores, with the paper's accounting."""
+        ...
+
+
+def check_features(features: np.ndarray, n_features: int) -> np.ndarray:
+    """``features`` as a bool vector of length ``n_features``, or ValueError."""
+    arr = np.asarray(features)
+    if arr.shape != (n_features,):
+        raise ValueError(f"expected a feature vector of length {n_features}, got shape {arr.shape}")
+    if arr.dtype != bool:
+        if not np.all((arr == 0) | (arr == 1)):
+            raise ValueError("feature values must be 0/1 or booleans")
+        arr = arr.astype(bool)
+    return arr
+
+
+def check_action(action: int, n_actions: int) -> int:
+    """``action`` as an int in [0, n_actions), or ValueError."""
+    if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= action < n_actions:
+        raise ValueError(f"action must be an integer in [0, {n_actions}), got {action!r}")
+    return int(action)
+
+
+def argmax_random_tie(values: np.ndarray, rng: np.random.Generator) -> int:
+    """Index of the largest value; ties broken uniformly at random."""
+    best = np.flatnonzero(values == values.max())
+    return int(best[0]) if best.size == 1 else int(rng.choice(best))

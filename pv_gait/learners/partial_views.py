@@ -1,0 +1,366 @@
+"""The partial-view learner of "Learning in Categorizable Environments" (Algorithms 1-4).
+
+Names follow the paper, explained once here:
+
+- v       a partial view: a set of features, *observed* when all are active.
+- V       the views observed in the current situation; V_ant: before the action.
+- q[v,a]  reward estimate of action a when v is observed (discounted return).
+- e[v,a]  error estimate: running mean of |prediction - target|.
+- i[v,a]  confidence index, moved +1/-1 by the interval test.
+- c[v,a]  confidence min(beta, f(i)), also the weight of the old value in the
+          updates (a learning rate of 1 - c).
+- rho     relevance 1 / (1 + e); the winner view for a maximises rho * c.
+- I[v,a]  the interval [q - 2e, q + 2e] the reward is expected to fall in.
+- gamma   discount factor.       beta    top confidence.
+- eta     index at which f reaches beta.
+- delta   prediction error that triggers view generation.
+- tau     views generated (or removed) per wrong prediction.
+- mu      maximum number of views.   lambda  redundancy that eliminates a view.
+
+Every choice the paper leaves open is listed, with its reason, in
+docs/algorithm.md; the comments marked "choice" point at them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from pv_gait.learners.base import argmax_random_tie, check_action, check_features
+
+# Fields of PartialViewLearner.stats[v, a].
+_Q, _E, _I, _C, _SCORE = range(5)
+
+
+@dataclass(frozen=True)
+class PVConfig:
+    """Parameters of the partial-view learner; defaults are the paper's (Sec. 4.1)."""
+
+    gamma: float = 0.9
+    """Discount factor of the return that q estimates."""
+    beta: float = 0.99
+    """Top value of the confidence c (so statistics stay under revision)."""
+    eta: int = 10
+    """Confidence index at which the confidence function reaches beta."""
+    delta: float = 10.0
+    """Winner prediction error |q_v(a) - q| above which new views are generated."""
+    tau: int = 3
+    """Maximum number of views generated, or removed, per wrong prediction."""
+    mu: int = 124
+    """Maximum number of partial views, order-1 views included."""
+    lam: float = 0.95
+    """lambda: redundancy above which a generated view is eliminated."""
+    generate_views: bool = True
+    """If False, only the order-1 views are used (the paper's Figure 6 ablation)."""
+
+    def __post_init__(self) -> None:
+        checks = {
+            "gamma must be in [0, 1)": 0.0 <= self.gamma < 1.0,
+            "beta must be in (0, 1)": 0.0 < self.beta < 1.0,
+            "eta must be an integer >= 1": isinstance(self.eta, int) and self.eta >= 1,
+            "delta must be >= 0": self.delta >= 0.0,
+            "tau must be an integer >= 1": isinstance(self.tau, int) and self.tau >= 1,
+            "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
+            "lam must be in [0, 1]": 0.0 <= self.lam <= 1.0,
+        }
+        failed = [msg for msg, ok in checks.items() if not ok]
+        if failed:
+            raise ValueError(f"invalid PVConfig {asdict(self)}: " + "; ".join(failed))
+
+
+def confidence_table(beta: float, eta: int) -> np.ndarray:
+    """c(i) = min(beta, f(i)) for i = 0..eta, with f(i) = beta * smoothstep(i / eta).
+
+    Choice: smoothstep 3u^2 - 2u^3 is sigmoid-like (slow start, as in the
+    paper's Figure 1), f(0) = 0 (first data fully replaces the initial values)
+    and f(eta) = beta. The index never leaves [0, eta], so the table is all
+    that is ever needed.
+    """
+    u = np.arange(eta + 1) / eta
+    return np.minimum(beta, beta * (3 * u**2 - 2 * u**3))
+
+
+def interval_similarity(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
+    """|I1 & I2| / max(|I1|, |I2|), elementwise; 1 for two equal points, 0 for different ones."""
+    overlap = np.maximum(0.0, np.minimum(hi1, hi2) - np.maximum(lo1, lo2))
+    width = np.maximum(hi1 - lo1, hi2 - lo2)
+    points_equal = ((lo1 == lo2) & (hi1 == hi2)).astype(float)
+    return np.divide(overlap, width, out=points_equal, where=width > 0)
+
+
+class PartialViewLearner:
+    """Reinforcement learner that evaluates actions through competing partial views.
+
+    Args:
+        n_features: number of binary features (24 + K for the hexapod).
+        n_actions: number of joint actions (64 for the hexapod).
+        rng: source of every random draw (guess, noise, ties).
+        config: algorithm parameters.
+    """
+
+    def __init__(self, n_features: int, n_actions: int, rng: np.random.Generator, config: PVConfig = PVConfig()) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator")
+        if n_features < 1 or n_actions < 1:
+            raise ValueError("n_features and n_actions must be positive")
+        capacity = config.mu if config.generate_views else n_features
+        if capacity < n_features:
+            raise ValueError(
+                f"mu = {config.mu} cannot hold the {n_features} order-1 views, which are never removed; "
+                f"use mu >= {n_features}"
+            )
+        self.n_features, self.n_actions, self.rng, self.config = n_features, n_actions, rng, config
+        self._c_table = confidence_table(config.beta, config.eta)
+        self._actions = np.arange(n_actions)
+
+        # (Initialize) PV = all order-1 views; q = e = i = 0; q_min = +inf, q_max = -inf.
+        self.masks = np.zeros((capacity, n_features), dtype=bool)  # features of each view slot
+        self.masks[np.arange(n_features), np.arange(n_features)] = True
+        self.in_use = np.zeros(capacity, dtype=bool)
+        self.in_use[:n_features] = True
+        self.parents = np.full((capacity, 2), -1, dtype=np.int64)  # components v1, v2 of v = v1 (+) v2
+        self.creation_error = np.full(capacity, np.inf)  # order-1 views: never removed
+        # q, e, i per (view, action), with two derived values kept in step so the
+        # hot path reads one record per (view, action): c = table[i] and the
+        # winner score rho * c. One (mu, actions, 5) array; q, e, i, c, score
+        # below are views of it.
+        self.stats = np.zeros((capacity, n_actions, 5))
+        self.q_min, self.q_max = np.inf, -np.inf
+        # For generated views: the larger similarity of I_v(a) to its components'.
+        self.similarity = np.zeros((capacity, n_actions))
+        self._mask_f = self.masks.astype(np.float32)
+        self._keys: dict[bytes, int] = {self._key(self.masks[s]): s for s in range(n_features)}
+        self._n_views = n_features
+        self._structure = 0  # bumped when a view is added or removed
+        self._observed_cache: tuple[int, bytes, np.ndarray] = (-1, b"", np.empty(0, dtype=np.int64))
+        self.steps = 0  # transitions learned from
+        self.views_generated = 0
+        self.views_removed = 0
+
+    # -- bookkeeping -------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        """Reward estimates q[v, a] (a view of the state, do not write)."""
+        return self.stats[..., _Q]
+
+    @property
+    def e(self) -> np.ndarray:
+        """Error estimates e[v, a]."""
+        return self.stats[..., _E]
+
+    @property
+    def i(self) -> np.ndarray:
+        """Confidence indices i[v, a] (integers in [0, eta])."""
+        return self.stats[..., _I].astype(np.int64)
+
+    @property
+    def c(self) -> np.ndarray:
+        """Confidences c[v, a] = min(beta, f(i[v, a]))."""
+        return self.stats[..., _C]
+
+    @property
+    def score(self) -> np.ndarray:
+        """Winner scores rho * c = c / (1 + e)."""
+        return self.stats[..., _SCORE]
+
+    @property
+    def capacity(self) -> int:
+        """Number of view slots (mu, or n_features when generation is off)."""
+        return self.masks.shape[0]
+
+    @property
+    def n_views(self) -> int:
+        """Number of partial views in PV."""
+        return self._n_views
+
+    @property
+    def values_stored(self) -> int:
+        """3 values (q, e, i) per view slot and action: 3 * mu * 64 with the defaults."""
+        return 3 * self.capacity * self.n_actions
+
+    @staticmethod
+    def _key(mask: np.ndarray) -> bytes:
+        return np.packbits(mask).tobytes()
+
+    def view_features(self, slot: int) -> tuple[int, ...]:
+        """Indices of the features of the view in ``slot``."""
+        return tuple(int(k) for k in np.flatnonzero(self.masks[slot]))
+
+    def observed(self, features: np.ndarray) -> np.ndarray:
+        """Slots of the views observed in a situation: those whose features are all active."""
+        key = features.tobytes()
+        version, cached_key, views = self._observed_cache
+        if version == self._structure and cached_key == key:
+            return views
+        missing = self._mask_f @ (~features).astype(np.float32)
+        views = np.flatnonzero(self.in_use & (missing == 0))
+        if views.size == 0:
+            raise ValueError("no partial view is observed: at least one feature must be active")
+        self._observed_cache = (self._structure, key, views)
+        return views
+
+    def winners(self, views: np.ndarray) -> np.ndarray:
+        """Winner(V, a) for every action a: the view of V maximising rho * c (first on ties)."""
+        return views[self.stats[views, :, _SCORE].argmax(axis=0)]
+
+    # -- Algorithm 2: action selection ---------------------------------------
+    def act(self, features: np.ndarray) -> int:
+        """Pick the action with the highest confidence-blended guess."""
+        features = check_features(features, self.n_features)
+        won = self.stats[self.winners(self.observed(features)), self._actions]  # (actions, 5)
+        q, e, c = won[:, _Q], won[:, _E], won[:, _C]
+        u = self.rng.random((2, self.n_actions))
+        guess = q + (4.0 * u[0] - 2.0) * e  # q + random(-2e, 2e)
+        # Choice: before any target was seen (q_min > q_max) the noise is 0.
+        noise = self.q_min + u[1] * (self.q_max - self.q_min) if self.q_min <= self.q_max else 0.0
+        guess = c * guess + (1.0 - c) * noise
+        return argmax_random_tie(guess, self.rng)
+
+    # -- Algorithm 1, system update --------------------------------------------
+    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
+        """Statistics update (Algorithm 3) then partial view management (Algorithm 4)."""
+        features = check_features(features, self.n_features)
+        next_features = check_features(next_features, self.n_features)
+        a = check_action(action, self.n_actions)
+        if not np.isfinite(reward):
+            raise ValueError(f"reward must be finite, got {reward!r}")
+        v_ant = self.observed(features)
+        v_new = self.observed(next_features)
+
+        # Target q = r + gamma * max_a' q_Winner(V, a')(a'), winners before the update.
+        q_target = float(reward) + self.config.gamma * float(self.stats[self.winners(v_new), self._actions, _Q].max())
+        before = self.stats[v_ant, a]  # (|V_ant|, 5), a copy
+        # Choice: the error that drives view management is the winner's, measured
+        # before the statistics move towards the target.
+        error = abs(before[before[:, _SCORE].argmax(), _Q] - q_target)
+
+        self._update_statistics(v_ant, a, q_target, before)
+        self.steps += 1
+        if self.config.generate_views:
+            self._manage_views(v_ant, a, q_target, error, before[:, _Q], before[:, _C])
+
+    # -- Algorithm 3: statistics update ---------------------------------------
+    def _update_statistics(self, v_ant: np.ndarray, a: int, q_target: float, before: np.ndarray) -> None:
+        cfg = self.config
+        self.q_min, self.q_max = min(self.q_min, q_target), max(self.q_max, q_target)
+        q_old, e_old, i, c = before[:, _Q], before[:, _E], before[:, _I], before[:, _C]
+        miss = np.abs(q_old - q_target)
+        # Choice: the interval test uses the prediction that was made, I = [q - 2e, q + 2e]
+        # before the update, and e learns from |q_old - target| so that I never
+        # collapses to zero width after the first update.
+        inside = miss <= 2.0 * e_old
+        after = np.empty_like(before)
+        after[:, _Q] = c * q_old + (1.0 - c) * q_target
+        after[:, _E] = c * e_old + (1.0 - c) * miss
+        # Choice: the index stays in [0, eta]; +1 only while c < beta.
+        i = np.where(inside, np.where(c < cfg.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
+        after[:, _I] = i
+        after[:, _C] = self._c_table[i.astype(np.int64)]
+        after[:, _SCORE] = after[:, _C] / (1.0 + after[:, _E])
+        self.stats[v_ant, a] = after
+
+    # -- Algorithm 4: partial view management ---------------------------------
+    def _component_similarity(self, slots: np.ndarray, cols: "int | slice") -> np.ndarray:
+        """max(similarity(I_v(a), I_v1(a)), similarity(I_v(a), I_v2(a))) for v in slots, a in cols.
+
+        A component that was removed counts as similarity 0.
+        """
+        own = self.stats[slots, cols]  # (n, 5) or (n, actions, 5)
+        comp = self.stats[self.parents[slots], cols]  # (n, 2, ...); parent -1 masked below
+        q, e = own[..., _Q][:, None], own[..., _E][:, None]
+        pq, pe = comp[..., _Q], comp[..., _E]
+        sim = interval_similarity(q - 2 * e, q + 2 * e, pq - 2 * pe, pq + 2 * pe)
+        present = (self.parents[slots] >= 0).reshape(sim.shape[:2] + (1,) * (sim.ndim - 2))
+        return np.where(present, sim, 0.0).max(axis=1)
+
+    def redundancy(self, slots: np.ndarray) -> np.ndarray:
+        """redundancy(v) = min over actions a of the similarity of I_v(a) to its components'.
+
+        Choice: the minimum runs over the actions on which v's confidence has
+        reached beta; a view with no such action (barely tried) has
+        redundancy 0, so it is not removed.
+        """
+        confident = self.stats[slots, :, _C] >= self.config.beta
+        mins = np.where(confident, self.similarity[slots], np.inf).min(axis=1, initial=np.inf)
+        return np.where(confident.any(axis=1), mins, 0.0)
+
+    def _manage_views(
+        self, v_ant: np.ndarray, a: int, q_target: float, error: float, q_old: np.ndarray, c_old: np.ndarray
+    ) -> None:
+        cfg = self.config
+        n1 = self.n_features
+        # (Partial view elimination) generated views too similar to their components.
+        # Only column a of views in V_ant changed, so only generated views that are
+        # in V_ant or have a component there can have changed redundancy.
+        if self._n_views > n1:
+            touched = np.zeros(self.capacity + 1, dtype=bool)  # last entry: parent -1
+            touched[v_ant] = True
+            parents = self.parents[n1:]
+            affected = np.flatnonzero(
+                self.in_use[n1:] & (touched[n1:-1] | touched[parents[:, 0]] | touched[parents[:, 1]])
+            ) + n1
+            if affected.size:
+                self.similarity[affected, a] = self._component_similarity(affected, a)
+                self._remove(affected[self.redundancy(affected) > cfg.lam])
+
+        if error <= cfg.delta:
+            return
+        # A wrong prediction with a full PV: drop up to tau views created for smaller errors.
+        if self._n_views == self.capacity:
+            generated = np.flatnonzero(self.in_use[n1:]) + n1
+            weaker = generated[self.creation_error[generated] < error]
+            self._remove(weaker[np.argsort(self.creation_error[weaker], kind="stable")[: cfg.tau]])
+
+        # (Partial view generation) combine pairs of V_ant, best-ranked first.
+        # Choice: rank by c|q_vi(a) - q| + (1 - c)(q_max - q_min) with the
+        # pre-update q and c, then try pairs (0,1), (0,2), (1,2), (0,3), ...
+        spread = self.q_max - self.q_min
+        rank = v_ant[np.argsort(c_old * np.abs(q_old - q_target) + (1.0 - c_old) * spread, kind="stable")]
+        created = 0
+        for hi_pos in range(1, len(rank)):
+            for lo_pos in range(hi_pos):
+                if created == cfg.tau or self._n_views >= self.capacity:
+                    return
+                if self._create(int(rank[lo_pos]), int(rank[hi_pos]), error):
+                    created += 1
+
+    def _create(self, v1: int, v2: int, error: float) -> bool:
+        """Add v1 (+) v2 unless it is a syntactic duplicate; True if added."""
+        mask = self.masks[v1] | self.masks[v2]
+        key = self._key(mask)
+        if key in self._keys:
+            return False
+        slot = int(np.flatnonzero(~self.in_use)[0])
+        self.masks[slot] = mask
+        self._mask_f[slot] = mask
+        self.in_use[slot] = True
+        self.parents[slot] = (v1, v2)
+        self.creation_error[slot] = error
+        self.stats[slot] = 0.0
+        self.similarity[slot] = self._component_similarity(np.array([slot]), slice(None))[0]
+        self._keys[key] = slot
+        self._n_views += 1
+        self._structure += 1
+        self.views_generated += 1
+        return True
+
+    def _remove(self, slots: np.ndarray) -> None:
+        """Remove generated views; their children forget them as components."""
+        for slot in slots:
+            slot = int(slot)
+            if slot < self.n_features:
+                raise AssertionError("order-1 views are never removed")
+            del self._keys[self._key(self.masks[slot])]
+            self.masks[slot] = False
+            self._mask_f[slot] = 0.0
+            self.in_use[slot] = False
+            self.parents[slot] = -1
+            orphans = np.flatnonzero((self.parents == slot).any(axis=1))
+            self.parents[self.parents == slot] = -1
+            if orphans.size:
+                self.similarity[orphans] = self._component_similarity(orphans, slice(None))
+            self.creation_error[slot] = np.inf
+            self._n_views -= 1
+            self._structure += 1
+            self.views_removed += 1

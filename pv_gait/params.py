@@ -1,0 +1,119 @@
+"""Parameter files: one YAML format for the ROS nodes and the in-process commands.
+
+Files in config/ are ROS 2 parameter files (``/**: ros__parameters: {...}``).
+:func:`load_params` reads one, checks every name and type, and builds the
+core's configuration dataclasses from it, so a typo fails loudly instead of
+silently running with a default.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pv_gait.learners import PVConfig, QConfig
+from pv_gait.task import TaskConfig
+
+PACKAGE = "pv_gait"
+
+
+def config_dir() -> Path:
+    """Directory of the shipped parameter files.
+
+    Looks in the ament share directory of an installed package (colcon or
+    ``pip install .``) and falls back to the source tree, because editable
+    installs do not install data files.
+    """
+    candidates: list[Path] = []
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / "share" / PACKAGE / "config")
+    import sys
+
+    candidates.append(Path(sys.prefix) / "share" / PACKAGE / "config")
+    candidates.append(Path(__file__).resolve().parents[1] / "config")
+    for path in candidates:
+        if (path / "paper.yaml").is_file():
+            return path
+    raise FileNotFoundError(f"no {PACKAGE} config directory found; looked in {[str(p) for p in candidates]}")
+
+
+@dataclass
+class RunParams:
+    """Everything a run needs, as read from a parameter file."""
+
+    algorithm: str = "pv"
+    seed: int = 0
+    task: TaskConfig = field(default_factory=TaskConfig)
+    pv: PVConfig = field(default_factory=PVConfig)
+    q: QConfig = field(default_factory=QConfig)
+
+
+# Flat parameter names -> (section, field) of RunParams.
+_TASK = {f.name: f.name for f in fields(TaskConfig)}
+_PV = {f.name: f.name for f in fields(PVConfig)}
+_Q = {"q_alpha": "alpha", "q_epsilon": "epsilon"}  # gamma is shared with PV
+PARAMETER_NAMES: tuple[str, ...] = ("algorithm", "seed", *_TASK, *_PV, *_Q)
+
+
+def _check_type(name: str, value: Any, expected: type) -> Any:
+    if expected is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if expected is int and isinstance(value, bool):
+        raise ValueError(f"parameter {name!r} must be an integer, got {value!r}")
+    if not isinstance(value, expected):
+        raise ValueError(f"parameter {name!r} must be of type {expected.__name__}, got {value!r}")
+    return value
+
+
+def params_from_dict(values: dict[str, Any]) -> RunParams:
+    """Build RunParams from flat parameter values; unknown names or bad values raise ValueError."""
+    unknown = sorted(set(values) - set(PARAMETER_NAMES))
+    if unknown:
+        raise ValueError(f"unknown parameters {unknown}; known: {', '.join(PARAMETER_NAMES)}")
+    defaults = RunParams()
+    types = {"algorithm": str, "seed": int}
+    types.update({name: type(getattr(defaults.task, name)) for name in _TASK})
+    types.update({name: type(getattr(defaults.pv, name)) for name in _PV})
+    types.update({name: type(getattr(defaults.q, attr)) for name, attr in _Q.items()})
+    checked = {name: _check_type(name, value, types[name]) for name, value in values.items()}
+    from pv_gait.runner import ALGORITHMS
+
+    algorithm = checked.get("algorithm", defaults.algorithm)
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"parameter 'algorithm' must be one of {ALGORITHMS}, got {algorithm!r}")
+    seed = checked.get("seed", defaults.seed)
+    if seed < 0:
+        raise ValueError(f"parameter 'seed' must be >= 0, got {seed}")
+    task = TaskConfig(**{k: v for k, v in checked.items() if k in _TASK})
+    pv = PVConfig(**{k: v for k, v in checked.items() if k in _PV})
+    q_values = {attr: checked[name] for name, attr in _Q.items() if name in checked}
+    if "gamma" in checked:
+        q_values["gamma"] = checked["gamma"]
+    return RunParams(algorithm, seed, task, pv, QConfig(**q_values))
+
+
+def load_params(path: "str | Path") -> RunParams:
+    """Read a ROS 2 parameter file (``/**`` or any node name) into RunParams."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"parameter file {path} is not valid YAML: {exc}") from None
+    if not isinstance(document, dict) or not document:
+        raise ValueError(f"parameter file {path} must map node names to {{ros__parameters: ...}}")
+    merged: dict[str, Any] = {}
+    for node, section in document.items():
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ValueError(f"parameter file {path}: entry {node!r} has no 'ros__parameters' mapping")
+        merged.update(section["ros__parameters"])
+    try:
+        return params_from_dict(merged)
+    except ValueError as exc:
+        raise ValueError(f"parameter file {path}: {exc}") from None

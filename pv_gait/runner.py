@@ -1,0 +1,107 @@
+"""The in-process control loop: one task, one learner, one seed.
+
+This is the code path every experiment, the benchmark and the Gymnasium
+environment's learners share: act, execute, learn, with the robot put in a
+new random posture every ``reset_every`` steps (no learning across a reset,
+which the action did not cause).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hexapod_sim.model import N_ACTIONS
+from pv_gait.learners import HandCodedGait, Learner, PartialViewLearner, PVConfig, QConfig, QLearner
+from pv_gait.seeding import spawn_rngs
+from pv_gait.task import GaitTask, TaskConfig
+
+#: Algorithm names accepted everywhere (CLI, experiments, ROS parameter).
+ALGORITHMS: tuple[str, ...] = ("pv", "qlearning", "handcoded")
+
+
+def make_learner(
+    algorithm: str,
+    n_irrelevant: int,
+    rng: np.random.Generator,
+    pv_config: PVConfig = PVConfig(),
+    q_config: QConfig = QConfig(),
+) -> Learner:
+    """A fresh learner of the named algorithm for the hexapod with K irrelevant features."""
+    n_features = 24 + n_irrelevant
+    if algorithm == "pv":
+        return PartialViewLearner(n_features, N_ACTIONS, rng, pv_config)
+    if algorithm == "qlearning":
+        # 24 leg features in complementary pairs: 2^12 situations, times 2^K.
+        return QLearner(n_features, N_ACTIONS, rng, q_config, n_situations=2 ** (12 + n_irrelevant))
+    if algorithm == "handcoded":
+        return HandCodedGait(n_features, N_ACTIONS)
+    raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+
+
+@dataclass
+class RunResult:
+    """Outcome of one run."""
+
+    rewards: np.ndarray
+    """Reward of every step."""
+    actions: np.ndarray
+    """Action executed (or vetoed) at every step."""
+    vetoes: int
+    """Commands vetoed as unstable."""
+    values_stored: int
+    """Learner memory with the paper's accounting."""
+    seconds: float
+    """Wall-clock time of the loop."""
+    learner: Learner = field(repr=False)
+    """The learner in its final state."""
+
+
+def run(
+    algorithm: str,
+    seed: int,
+    steps: int,
+    task_config: TaskConfig = TaskConfig(),
+    pv_config: PVConfig = PVConfig(),
+    q_config: QConfig = QConfig(),
+    learner: "Learner | None" = None,
+    learn: bool = True,
+    on_progress: "Callable[[int, float], None] | None" = None,
+    progress_every: int = 1000,
+) -> RunResult:
+    """Run ``steps`` control steps of ``algorithm`` (or of ``learner``) from ``seed``.
+
+    ``on_progress(steps_done, mean_reward_of_chunk)`` is called every
+    ``progress_every`` steps and at the end.
+    """
+    if steps < 0:
+        raise ValueError(f"steps must be >= 0, got {steps}")
+    rngs = spawn_rngs(seed)
+    task = GaitTask(rngs["robot"], rngs["features"], task_config)
+    if learner is None:
+        learner = make_learner(algorithm, task_config.n_irrelevant, rngs["learner"], pv_config, q_config)
+    rewards = np.empty(steps)
+    actions = np.empty(steps, dtype=np.int64)
+    vetoes = 0
+    reset_every = task_config.reset_every
+    features = task.observe()
+    start = time.perf_counter()
+    for t in range(steps):
+        if reset_every and t and t % reset_every == 0:
+            features = task.reset()
+        action = learner.act(features)
+        next_features, r, result = task.step(action)
+        if learn:
+            learner.learn(features, action, r, next_features)
+        rewards[t] = r
+        actions[t] = action
+        vetoes += result.vetoed
+        features = next_features
+        if on_progress is not None and ((t + 1) % progress_every == 0 or t + 1 == steps):
+            done = t + 1
+            on_progress(done, float(rewards[done - 1 - (done - 1) % progress_every : done].mean()))
+    seconds = time.perf_counter() - start
+    return RunResult(rewards, actions, vetoes, learner.values_stored, seconds, learner)

@@ -1,0 +1,40 @@
+"""ament_python package pv_gait: the learning side (pv_gait) and the robot side (hexapod_sim)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "pv_gait"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Learning to walk with partial views: a ROS 2 hexapod gait learner",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(include=["pv_gait", "pv_gait.*", "hexapod_sim", "hexapod_sim.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+    # Declared once here; package.xml names the same dependencies for rosdep.
+    install_requires=[
+        "ros-jazzy-rclpy[fastrtps]",  # rclpy and Fast DDS, from PyPI wheels (no system ROS)
+        "ros-jazzy-common-interfaces",  # std/sensor/nav/diagnostic/rosgraph messages
+        "numpy>=1.26",  # learner state and vectorised updates
+        "mcap>=1.1",  # bag container (rosbag2's storage format)
+        "mcap-ros2-support>=0.5",  # ros2msg schemas and CDR decoding for bags
+        "matplotlib>=3.7",  # figures of the experiments and bag analysis
+        "tqdm>=4.60",  # progress bars of long runs
+        "PyYAML>=6",  # parameter files in config/
+    ],
+    extras_require={
+        "test": ["pytest>=7", "hypothesis>=6"],
+    },
+    entry_points={
+        "console_scripts": [
+            "pv-gait = pv_gait.cli:main",
+        ],
+    },
+)
