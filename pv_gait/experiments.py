@@ -13,7 +13,7 @@ import json
 import platform
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -77,12 +77,12 @@ class ArmRun:
     steps: int
 
 
-def _run_one(job: tuple[str, Arm, int, int]) -> ArmRun:
-    experiment, arm, seed, steps = job
+def _run_one(job: tuple[Arm, int, int]) -> ArmRun:
+    arm, seed, steps = job
     steps *= arm.steps_factor
     result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q)
     binned = result.rewards[: steps - steps % BIN].reshape(-1, BIN).mean(axis=1)
-    return ArmRun(experiment, arm.label, seed, binned, result.vetoes, result.values_stored, result.seconds, steps)
+    return ArmRun("", arm.label, seed, binned, result.vetoes, result.values_stored, result.seconds, steps)
 
 
 def memory_table() -> list[dict[str, Any]]:
@@ -213,15 +213,19 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
         raise ValueError(f"--steps must be at least {10 * BIN}")
     out.mkdir(parents=True, exist_ok=True)
     figures = [n for n in names if n != "memory"]
-    jobs_list = [(name, arm, seed, steps) for name in figures for arm in experiment_arms(name) for seed in range(seeds)]
+    wanted = [(name, arm, seed) for name in figures for arm in experiment_arms(name) for seed in range(seeds)]
+    # Identical arms in several figures (PV with defaults is in 4 and 6) run once.
+    unique = list(dict.fromkeys((arm.algorithm, arm.task, arm.pv, arm.q, arm.steps_factor, seed) for _, arm, seed in wanted))
     # Longest first, so the pool is not left waiting for one long run at the end.
-    jobs_list.sort(key=lambda j: -j[1].steps_factor)
-    runs: list[ArmRun] = []
+    unique.sort(key=lambda k: -k[4])
+    done: dict[tuple, ArmRun] = {}
     started = time.perf_counter()
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(_run_one, job) for job in jobs_list]
+        futures = {pool.submit(_run_one, (Arm("", *key[:5]), key[5], steps)): key for key in unique}
         for future in tqdm(as_completed(futures), total=len(futures), unit="run", disable=not progress):
-            runs.append(future.result())
+            done[futures[future]] = future.result()
+    runs = [replace(done[(arm.algorithm, arm.task, arm.pv, arm.q, arm.steps_factor, seed)], experiment=name, label=arm.label)
+            for name, arm, seed in wanted]
     window = max(BIN, (steps // 50) // BIN * BIN)
     summary: dict[str, Any] = {"seeds": seeds, "steps": steps, "experiments": {}, "memory": None,
                                "parameters": {}, "versions": software_versions(),

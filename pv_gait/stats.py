@@ -12,13 +12,13 @@ _Z975 = 1.959963984540054
 def t_quantile_975(dof: int) -> float:
     """Two-sided 95% Student t quantile t_{0.975, dof}.
 
-    Cornish-Fisher expansion of t around the normal quantile (Abramowitz and
-    Stegun 26.7.5); within 0.001 of the exact value for dof >= 3, exact
-    values below that.
+    Tabulated for dof <= 10; above, the Cornish-Fisher expansion of t around
+    the normal quantile (Abramowitz and Stegun 26.7.5), within 1e-4 there.
     """
     if dof < 1:
         raise ValueError("need at least 2 samples for a confidence interval")
-    exact = {1: 12.706204736, 2: 4.302652730}
+    exact = {1: 12.706205, 2: 4.302653, 3: 3.182446, 4: 2.776445, 5: 2.570582,
+             6: 2.446912, 7: 2.364624, 8: 2.306004, 9: 2.262157, 10: 2.228139}
     if dof in exact:
         return exact[dof]
     z, n = _Z975, float(dof)

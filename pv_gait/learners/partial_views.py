@@ -245,14 +245,14 @@ class PartialViewLearner:
         cfg = self.config
         self.q_min, self.q_max = min(self.q_min, q_target), max(self.q_max, q_target)
         q_old, e_old, i, c = before[:, _Q], before[:, _E], before[:, _I], before[:, _C]
-        miss = np.abs(q_old - q_target)
-        # Choice: the interval test uses the prediction that was made, I = [q - 2e, q + 2e]
-        # before the update, and e learns from |q_old - target| so that I never
-        # collapses to zero width after the first update.
-        inside = miss <= 2.0 * e_old
         after = np.empty_like(before)
         after[:, _Q] = c * q_old + (1.0 - c) * q_target
-        after[:, _E] = c * e_old + (1.0 - c) * miss
+        # Choice: e learns from the error of the prediction that was made,
+        # |q_old - target|, so that I = [q - 2e, q + 2e] does not collapse to
+        # zero width after the first update (c = 0 makes q jump to the target).
+        after[:, _E] = c * e_old + (1.0 - c) * np.abs(q_old - q_target)
+        # The interval test comes after both updates, in the paper's order.
+        inside = np.abs(q_target - after[:, _Q]) <= 2.0 * after[:, _E]
         # Choice: the index stays in [0, eta]; +1 only while c < beta.
         i = np.where(inside, np.where(c < cfg.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
         after[:, _I] = i

@@ -1,0 +1,78 @@
+"""Q-learning and the hand-coded gait."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hexapod_sim.model import TRIPOD_A, TRIPOD_B, HexapodModel
+from pv_gait.features import FeatureDetector
+from pv_gait.learners import HandCodedGait, QConfig, QLearner
+from pv_gait.runner import make_learner, run
+from pv_gait.task import TaskConfig
+
+
+def test_q_update_is_the_textbook_rule():
+    q = QLearner(2, 3, np.random.default_rng(0), QConfig(alpha=0.5, gamma=0.9, epsilon=0.0))
+    s, s2 = np.array([True, False]), np.array([False, True])
+    q._row(s2)[:] = [1.0, 4.0, 2.0]
+    q.learn(s, 1, 10.0, s2)
+    assert q._row(s)[1] == pytest.approx(0.5 * (10.0 + 0.9 * 4.0))
+    assert q.act(s) == 1  # greedy with epsilon 0
+
+
+def test_q_explores_with_probability_epsilon():
+    q = QLearner(1, 64, np.random.default_rng(1), QConfig(epsilon=0.1))
+    s = np.array([True])
+    q._row(s)[5] = 100.0
+    picks = np.array([q.act(s) for _ in range(5000)])
+    assert np.mean(picks != 5) == pytest.approx(0.1 * 63 / 64, abs=0.015)
+
+
+def test_q_memory_accounting_reports_the_full_table():
+    assert make_learner("qlearning", 0, np.random.default_rng(0)).values_stored == 4096 * 64 == 262144
+    assert make_learner("qlearning", 6, np.random.default_rng(0)).values_stored == 2**18 * 64
+
+
+def test_handcoded_gait_walks_a_tripod_from_the_tripod_posture():
+    robot = HexapodModel(np.random.default_rng(0))
+    robot.reset([-25.0, 25.0, -25.0, 25.0, -25.0, 25.0])
+    detector = FeatureDetector(np.random.default_rng(0))
+    rule = HandCodedGait()
+    actions, rewards = [], []
+    for _ in range(12):
+        a = rule.act(detector.detect(robot.in_air, robot.positions))
+        actions.append(a)
+        rewards.append(robot.step(a).advance)
+    assert actions[:4] == [TRIPOD_A, 0, TRIPOD_B, 0]
+    assert rewards == [50.0, 0.0] * 6
+
+
+def test_handcoded_gait_walks_from_any_posture_without_falling():
+    result = run("handcoded", 0, 20000, TaskConfig(reset_every=100))
+    assert result.vetoes == 0
+    assert result.rewards.mean() > 24.0  # near the optimum 25 despite 200 new postures
+
+
+def test_handcoded_gait_ignores_irrelevant_features():
+    rule = HandCodedGait(n_features=30)
+    f = np.zeros(30, dtype=bool)
+    f[6:12] = True  # all on the ground
+    f[18:24] = True  # all behind
+    a = rule.act(f)
+    f[24:] = True
+    assert rule.act(f) == a
+
+
+@pytest.mark.parametrize("algorithm", ["pv", "qlearning", "handcoded"])
+def test_same_seed_same_reward_sequence(algorithm):
+    a = run(algorithm, 3, 1500, TaskConfig(n_irrelevant=2, reset_every=300))
+    b = run(algorithm, 3, 1500, TaskConfig(n_irrelevant=2, reset_every=300))
+    c = run(algorithm, 4, 1500, TaskConfig(n_irrelevant=2, reset_every=300))
+    assert np.array_equal(a.rewards, b.rewards) and np.array_equal(a.actions, b.actions)
+    assert not np.array_equal(a.rewards, c.rewards)
+
+
+def test_unknown_algorithm_is_rejected():
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        make_learner("sarsa", 0, np.random.default_rng(0))

@@ -1,0 +1,50 @@
+"""The experiments command: every output file, with the documented schema (tiny sizes)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from pv_gait.cli import main
+from pv_gait.experiments import memory_table
+
+
+def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):
+    assert main(["experiment", "all", "--seeds", "2", "--steps", "1000", "--jobs", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    for name in ("curves.csv", "summary.json", "summary.md", "fig4.png", "fig5.png", "fig6.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert (tmp_path / "fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["experiments"]) == {"fig4", "fig5", "fig6"}
+    assert set(summary["experiments"]["fig4"]) == {"pv", "qlearning", "handcoded", "qlearning_10x"}
+    for arms in summary["experiments"].values():
+        for s in arms.values():
+            assert {"final_mean", "final_ci95", "steps_to_90pct", "values_stored", "seeds"} <= set(s)
+            assert s["seeds"] == 2
+    assert summary["experiments"]["fig4"]["qlearning_10x"]["steps"] == 10000
+    assert summary["experiments"]["fig4"]["handcoded"]["final_mean"] > 20  # the rule walks at once
+    assert summary["experiments"]["fig6"]["pv"] == summary["experiments"]["fig4"]["pv"]  # same arm, run once
+    assert summary["memory"][0]["pv_values"] == 23808 and summary["versions"]["numpy"]
+    rows = list(csv.DictReader((tmp_path / "curves.csv").open()))
+    assert {r["algorithm"] for r in rows} >= {"pv", "qlearning", "handcoded", "pv_order1"}
+    assert all(float(r["ci95_low"]) <= float(r["mean"]) <= float(r["ci95_high"]) for r in rows)
+
+
+def test_memory_comparison_matches_the_paper():
+    k0, k6 = memory_table()
+    assert (k0["pv_values"], k0["qlearning_values"]) == (23808, 262144)
+    assert k0["ratio"] < 0.10  # less than 10% of Q-learning's memory
+    assert k6["ratio"] < 0.0015  # below 0.15% with six irrelevant features
+
+
+def test_bad_arguments_give_one_line_and_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "fig9"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit):
+        main(["experiment", "fig4", "--seeds", "0"])
+    assert main(["experiment", "fig4", "--steps", "10", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "error: --steps must be at least 1000" in err and "Traceback" not in err

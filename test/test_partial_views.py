@@ -1,0 +1,253 @@
+"""The partial-view learner, piece by piece, on hand-made cases (Algorithms 1-4)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pv_gait.learners.partial_views import (
+    PartialViewLearner,
+    PVConfig,
+    confidence_table,
+    interval_similarity,
+)
+
+_Q, _E, _I, _C, _SCORE = range(5)
+
+
+def learner(n_features: int = 4, n_actions: int = 3, seed: int = 0, **cfg) -> PartialViewLearner:
+    return PartialViewLearner(n_features, n_actions, np.random.default_rng(seed), PVConfig(**cfg))
+
+
+def feats(*active: int, n: int = 4) -> np.ndarray:
+    f = np.zeros(n, dtype=bool)
+    f[list(active)] = True
+    return f
+
+
+def set_stat(pv: PartialViewLearner, view: int, action: int, q: float, e: float, i: int) -> None:
+    c = pv._c_table[i]
+    pv.stats[view, action] = (q, e, i, c, c / (1 + e))
+
+
+# -- confidence function --------------------------------------------------------
+
+def test_confidence_function_is_sigmoid_like_increasing_and_reaches_beta_at_eta():
+    c = confidence_table(0.99, 10)
+    assert c[0] == 0.0 and c[10] == pytest.approx(0.99)
+    assert np.all(np.diff(c) > 0)  # strictly increasing up to eta
+    assert c[1] < 0.05  # slow start: first, noisy data barely count as confident
+    increments = np.diff(c)
+    assert increments.argmax() in (4, 5)  # steepest in the middle: sigmoid-like
+    fig1 = confidence_table(0.8, 7)  # the paper's Figure 1
+    assert fig1[7] == pytest.approx(0.8) and np.all(fig1 <= 0.8)
+
+
+# -- winner and action selection ------------------------------------------------
+
+def test_winner_maximises_relevance_times_confidence():
+    pv = learner()
+    set_stat(pv, 0, 1, q=10, e=5.0, i=10)  # rho*c = 0.99/6
+    set_stat(pv, 1, 1, q=20, e=0.5, i=6)  # rho*c = c(6)/1.5, higher
+    set_stat(pv, 2, 1, q=99, e=0.0, i=10)  # best, but not observed below
+    winners = pv.winners(pv.observed(feats(0, 1)))
+    assert winners[1] == 1
+    assert pv.winners(pv.observed(feats(0, 1, 2)))[1] == 2
+
+
+def test_observed_views_need_all_their_features():
+    pv = learner()
+    pv._create(0, 1, error=50.0)  # view {0, 1}
+    assert list(pv.observed(feats(0, 2))) == [0, 2]
+    assert list(pv.observed(feats(0, 1))) == [0, 1, 4]
+    with pytest.raises(ValueError, match="no partial view is observed"):
+        pv.observed(feats())
+
+
+def test_guess_is_the_winner_q_plus_uniform_noise_in_its_interval():
+    pv = learner(n_features=1, n_actions=2, beta=0.99)
+    pv.q_min, pv.q_max = 0.0, 0.0  # noise collapses to 0: guess = c * (q + U(-2e, 2e))
+    set_stat(pv, 0, 0, q=10.0, e=1.0, i=10)
+    set_stat(pv, 0, 1, q=9.0, e=1.0, i=10)
+    picks = [pv.act(feats(0, n=1)) for _ in range(4000)]
+    # guess(0) in 0.99*[8, 12], guess(1) in 0.99*[7, 11]: P(1 wins) = P(U1 > U0) with offset 1 = 1/8 * ... = 0.28125
+    share = np.mean(np.array(picks) == 1)
+    assert share == pytest.approx(9 / 32, abs=0.03)
+
+
+def test_low_confidence_blends_in_noise_from_q_min_to_q_max():
+    pv = learner(n_features=1, n_actions=2)
+    pv.q_min, pv.q_max = -100.0, 100.0
+    set_stat(pv, 0, 0, q=50.0, e=0.0, i=10)  # confident: about 0.99 * 50
+    set_stat(pv, 0, 1, q=0.0, e=0.0, i=0)  # unknown: pure noise U(-100, 100)
+    picks = np.array([pv.act(feats(0, n=1)) for _ in range(4000)])
+    # action 1 wins when its noise exceeds 0.99 * 50 + 0.01 * U(-100, 100), about 25% of the time
+    assert np.mean(picks == 1) == pytest.approx(0.25, abs=0.03)
+
+
+def test_before_any_target_all_guesses_tie_and_ties_are_broken_at_random():
+    pv = learner(n_features=2, n_actions=8)
+    picks = {pv.act(feats(0, n=2)) for _ in range(300)}
+    assert picks == set(range(8))
+
+
+# -- statistics update (Algorithm 3) ---------------------------------------------
+
+def test_first_update_takes_the_target_and_keeps_a_nonzero_interval():
+    pv = learner()
+    pv.learn(feats(0, 1), 2, reward=12.0, next_features=feats(2, 3))
+    # target = 12 + 0.9 * 0; c was 0, so q jumps to the target and e to |0 - 12|
+    for view in (0, 1):
+        assert pv.q[view, 2] == 12.0 and pv.e[view, 2] == 12.0
+        assert pv.i[view, 2] == 1  # the target lies in the updated interval [-12, 36]
+    assert pv.q[2, 2] == 0.0  # not observed before the action: untouched
+    assert (pv.q_min, pv.q_max) == (12.0, 12.0)
+
+
+def test_update_arithmetic_uses_confidence_as_the_weight_of_the_old_value():
+    pv = learner(gamma=0.5)
+    set_stat(pv, 0, 1, q=10.0, e=1.0, i=10)
+    set_stat(pv, 2, 0, q=30.0, e=0.0, i=10)  # next situation: winner q = 30 for action 0
+    c = pv._c_table[10]
+    pv.learn(feats(0), 1, reward=5.0, next_features=feats(2))
+    target = 5.0 + 0.5 * 30.0
+    q_new = c * 10.0 + (1 - c) * target
+    e_new = c * 1.0 + (1 - c) * abs(10.0 - target)
+    assert pv.q[0, 1] == pytest.approx(q_new)
+    assert pv.e[0, 1] == pytest.approx(e_new)
+    assert abs(target - q_new) > 2 * e_new  # outside the updated interval ...
+    assert pv.i[0, 1] == 9  # ... so the index falls
+    assert pv.c[0, 1] == pv._c_table[9]
+    assert pv.score[0, 1] == pytest.approx(pv.c[0, 1] / (1 + pv.e[0, 1]))
+
+
+def test_index_moves_up_inside_the_interval_until_beta():
+    pv = learner(eta=3)
+    set_stat(pv, 0, 0, q=10.0, e=5.0, i=1)
+    pv.learn(feats(0), 0, reward=12.0, next_features=feats(3))  # inside
+    assert pv.i[0, 0] == 2
+    set_stat(pv, 0, 0, q=10.0, e=5.0, i=3)  # at eta: c = beta, no further increase
+    pv.learn(feats(0), 0, reward=12.0, next_features=feats(3))
+    assert pv.i[0, 0] == 3
+
+
+@pytest.mark.parametrize("i", [0, 1, 5, 6])
+def test_a_barely_confident_view_is_never_penalised(i):
+    """With the test after the update, |target - q_new| = c * miss and 2 e_new >= 2 (1 - c) miss,
+    so for c < 2/3 the target always lies inside: the index can only fall from c >= 2/3."""
+    pv = learner()
+    assert pv._c_table[i] < 2 / 3
+    set_stat(pv, 0, 0, q=10.0, e=0.5, i=i)
+    pv.learn(feats(0), 0, reward=500.0, next_features=feats(3))  # wildly off
+    assert pv.i[0, 0] == i + 1
+    assert pv.i.min() >= 0
+
+
+# -- similarity, redundancy, generation, removal (Algorithm 4) --------------------
+
+def test_interval_similarity():
+    sim = interval_similarity(np.array([0.0, 0.0, 0.0, 5.0, 5.0]), np.array([10.0, 10.0, 4.0, 5.0, 5.0]),
+                              np.array([0.0, 5.0, 6.0, 5.0, 4.0]), np.array([10.0, 20.0, 8.0, 5.0, 4.0]))
+    assert sim.tolist() == [1.0, 5.0 / 15.0, 0.0, 1.0, 0.0]
+
+
+def test_redundancy_is_zero_for_barely_tried_views_and_high_when_a_view_copies_its_component():
+    pv = learner(n_actions=2)
+    pv._create(0, 1, error=50.0)
+    v = 4
+    set_stat(pv, 0, 0, q=10.0, e=1.0, i=10)
+    set_stat(pv, 0, 1, q=10.0, e=1.0, i=10)
+    set_stat(pv, v, 0, q=10.0, e=1.0, i=3)
+    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    assert pv.redundancy(np.array([v]))[0] == 0.0  # low confidence: not judged
+    set_stat(pv, v, 0, q=10.0, e=1.0, i=10)
+    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    assert pv.redundancy(np.array([v]))[0] == pytest.approx(1.0)
+    set_stat(pv, v, 1, q=30.0, e=1.0, i=10)  # predicts something else for action 1
+    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    assert pv.redundancy(np.array([v]))[0] == 0.0
+
+
+def test_redundant_generated_views_are_eliminated_on_the_next_update():
+    pv = learner(n_actions=1, delta=1e9)  # no generation in this test
+    pv._create(0, 1, error=50.0)
+    for view in (0, 1, 4):
+        set_stat(pv, view, 0, q=10.0, e=1.0, i=10)
+    pv.learn(feats(0, 1), 0, reward=10.0, next_features=feats(2))
+    assert not pv.in_use[4] and pv.n_views == 4
+    assert pv.views_removed == 1
+
+
+def test_generation_combines_the_best_ranked_pairs_without_duplicates():
+    pv = learner(n_features=5, n_actions=1, tau=2, mu=20, delta=1.0)
+    # Rank: c|q_v - target| + (1 - c)(q_max - q_min); view 3 predicts the target best, then 1, then 0.
+    pv.q_min, pv.q_max = 0.0, 100.0
+    set_stat(pv, 0, 0, q=10.0, e=1.0, i=10)
+    set_stat(pv, 1, 0, q=40.0, e=1.0, i=10)
+    set_stat(pv, 3, 0, q=50.0, e=1.0, i=10)
+    pv.learn(feats(0, 1, 3, n=5), 0, reward=50.0, next_features=feats(2, n=5))
+    made = {pv.view_features(s) for s in range(5, pv.capacity) if pv.in_use[s]}
+    assert made == {(1, 3), (0, 3)}  # pairs (best, 2nd) and (best, 3rd)
+    # Creation error: that of the winner (view 0: all tie on rho * c, first wins), |10 - 50|.
+    assert pv.creation_error[5] == pv.creation_error[6] == pytest.approx(40.0)
+    assert list(pv.parents[5]) == [3, 1]
+    for _ in range(5):  # more wrong predictions in the same situation
+        pv.learn(feats(0, 1, 3, n=5), 0, reward=90.0, next_features=feats(2, n=5))
+    views = [pv.view_features(s) for s in range(pv.capacity) if pv.in_use[s]]
+    assert len(views) == len(set(views))  # no syntactic duplicates
+    # Every union of the observed views {0}, {1}, {3} exists exactly once by now.
+    assert {(0, 1), (0, 3), (1, 3), (0, 1, 3)} <= set(views)
+
+
+def test_view_count_never_exceeds_mu_and_order1_views_are_never_removed():
+    pv = learner(n_features=6, n_actions=4, mu=10, tau=3, delta=0.0)
+    rng = np.random.default_rng(1)
+    for _ in range(3000):
+        f = rng.random(6) < 0.6
+        f[0] = True
+        g = rng.random(6) < 0.6
+        g[0] = True
+        pv.learn(f, int(rng.integers(4)), float(rng.normal(0, 30)), g)
+        assert pv.n_views <= 10
+        assert pv.in_use[:6].all()
+        assert pv.n_views == pv.in_use.sum()
+    assert pv.views_generated > 4  # generation happened and was capped
+
+
+def test_a_full_pv_replaces_views_created_for_smaller_errors():
+    pv = learner(n_features=4, n_actions=1, mu=6, tau=1, delta=5.0)
+    pv._create(0, 1, error=8.0)
+    pv._create(2, 3, error=100.0)
+    assert pv.n_views == 6
+    set_stat(pv, 0, 0, q=0.0, e=0.0, i=10)
+    pv.learn(feats(0, 2, 3), 0, reward=50.0, next_features=feats(1))  # winner error 50
+    kept = {pv.view_features(s) for s in range(4, 6) if pv.in_use[s]}
+    assert (0, 1) not in kept  # created for error 8 < 50: removed
+    assert (2, 3) in kept  # created for error 100 > 50: kept
+    assert pv.n_views == 6  # and a new view took the free slot
+
+
+def test_mu_must_hold_the_order1_views():
+    with pytest.raises(ValueError, match="mu = 10 cannot hold the 24 order-1 views"):
+        PartialViewLearner(24, 64, np.random.default_rng(0), PVConfig(mu=10))
+    with pytest.raises(ValueError, match="invalid PVConfig"):
+        PVConfig(beta=1.5)
+
+
+def test_bad_transitions_are_rejected_and_change_nothing():
+    pv = learner()
+    before = pv.stats.copy()
+    for bad in [
+        dict(features=feats(0)[:3], action=0, reward=1.0, next_features=feats(1)),
+        dict(features=feats(0), action=7, reward=1.0, next_features=feats(1)),
+        dict(features=feats(0), action=0, reward=float("nan"), next_features=feats(1)),
+        dict(features=np.array([0, 2, 0, 1]), action=0, reward=1.0, next_features=feats(1)),
+    ]:
+        with pytest.raises(ValueError):
+            pv.learn(**bad)
+    assert np.array_equal(pv.stats, before) and pv.steps == 0
+
+
+def test_values_stored_use_the_paper_s_accounting():
+    assert PartialViewLearner(24, 64, np.random.default_rng(0)).values_stored == 3 * 124 * 64 == 23808
+    assert PartialViewLearner(24, 64, np.random.default_rng(0), PVConfig(generate_views=False)).values_stored == 3 * 24 * 64
