@@ -2,8 +2,9 @@
 
 This is the code path every experiment, the benchmark and the Gymnasium
 environment's learners share: act, execute, learn, with the robot put in a
-new random posture every ``reset_every`` steps (no learning across a reset,
-which the action did not cause).
+new random posture after every ``reset_every`` steps. The step that ends an
+episode is rewarded but not learned from: its outcome is replaced by the new
+posture (the ROS graph does the same, see docs/interfaces.md).
 """
 
 from __future__ import annotations
@@ -86,16 +87,19 @@ def run(
     rewards = np.empty(steps)
     actions = np.empty(steps, dtype=np.int64)
     vetoes = 0
-    reset_every = task_config.reset_every
     features = task.observe()
     start = time.perf_counter()
     for t in range(steps):
-        if reset_every and t and t % reset_every == 0:
-            features = task.reset()
         action = learner.act(features)
-        next_features, r, result = task.step(action)
-        if learn:
-            learner.learn(features, action, r, next_features)
+        r, result = task.step(action)
+        if task.is_reset_step(t):
+            # New posture: the learner never sees this step's outcome, so it
+            # does not learn across a reset the action did not cause.
+            next_features = task.reset()
+        else:
+            next_features = task.observe()
+            if learn:
+                learner.learn(features, action, r, next_features)
         rewards[t] = r
         actions[t] = action
         vetoes += result.vetoed

@@ -82,7 +82,13 @@ class GaitTask:
         self.robot.reset()
         return self.observe()
 
-    def step(self, action: int) -> tuple[np.ndarray, float, StepResult]:
-        """Execute ``action``: (next feature vector, reward, what the robot reported)."""
+    def step(self, action: int) -> tuple[float, StepResult]:
+        """Execute ``action``: (reward, what the robot reported). Call :meth:`observe`
+        (or :meth:`reset`) for the next feature vector: each detection draws the
+        irrelevant features once, so the ROS graph and this class draw alike."""
         result = self.robot.step(action)
-        return self.observe(), reward(result.advance, result.vetoed), result
+        return reward(result.advance, result.vetoed), result
+
+    def is_reset_step(self, t: int) -> bool:
+        """True if the posture is renewed after the ``t``-th step (counting from 0)."""
+        return bool(self.config.reset_every) and (t + 1) % self.config.reset_every == 0

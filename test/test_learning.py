@@ -30,5 +30,5 @@ def test_random_commands_are_far_below_the_learners():
 
     rngs = spawn_rngs(0)
     task = GaitTask(rngs["robot"], rngs["features"])
-    rewards = [task.step(int(rng.integers(64)))[1] for _ in range(4000)]
+    rewards = [task.step(int(rng.integers(64)))[0] for _ in range(4000)]
     assert np.mean(rewards) < -15.0
