@@ -35,6 +35,9 @@ setup(
     entry_points={
         "console_scripts": [
             "pv-gait = pv_gait.cli:main",
+            "hexapod_sim = hexapod_sim.sim_node:main",
+            "feature_detector = pv_gait.ros.feature_detector_node:main",
+            "learner = pv_gait.ros.learner_node:main",
         ],
     },
 )

@@ -93,10 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
 
-    from pv_gait import bench, experiments
+    from pv_gait import bench, bringup, experiments
 
     experiments.add_parser(sub)
     bench.add_parser(sub)
+    bringup.add_parser(sub)
     return parser
 
 

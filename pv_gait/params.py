@@ -57,7 +57,51 @@ class RunParams:
 _TASK = {f.name: f.name for f in fields(TaskConfig)}
 _PV = {f.name: f.name for f in fields(PVConfig)}
 _Q = {"q_alpha": "alpha", "q_epsilon": "epsilon"}  # gamma is shared with PV
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A learner-side parameter: default, description and admissible range."""
+
+    default: Any
+    description: str
+    low: "float | int | None" = None
+    high: "float | int | None" = None
+    choices: "tuple[str, ...] | None" = None
+
+
+def _specs() -> dict[str, ParamSpec]:
+    from pv_gait.runner import ALGORITHMS
+
+    task, pv, q = TaskConfig(), PVConfig(), QConfig()
+    return {
+        "algorithm": ParamSpec("pv", "Learner.", choices=ALGORITHMS),
+        "seed": ParamSpec(0, "Seed of the learner's random stream.", 0, 2**31 - 1),
+        "n_irrelevant": ParamSpec(task.n_irrelevant, "Number K of irrelevant random features.", 0, 100000),
+        "irrelevant_rate": ParamSpec(task.irrelevant_rate, "Probability that an irrelevant feature is active.", 0.0, 1.0),
+        "reset_every": ParamSpec(task.reset_every, "New random posture after every this many steps (0: never).", 0, 10**9),
+        "gamma": ParamSpec(pv.gamma, "Discount factor gamma (PV and Q-learning).", 0.0, 0.999999),
+        "beta": ParamSpec(pv.beta, "PV: top confidence beta.", 1e-6, 0.999999),
+        "eta": ParamSpec(pv.eta, "PV: confidence index eta at which the confidence reaches beta.", 1, 10000),
+        "delta": ParamSpec(pv.delta, "PV: prediction error delta that triggers view generation.", 0.0, 1e9),
+        "tau": ParamSpec(pv.tau, "PV: views generated or removed per wrong prediction, tau.", 1, 10000),
+        "mu": ParamSpec(pv.mu, "PV: maximum number of partial views mu (order-1 views included).", 1, 10**7),
+        "lam": ParamSpec(pv.lam, "PV: redundancy lambda above which a generated view is eliminated.", 0.0, 1.0),
+        "generate_views": ParamSpec(pv.generate_views, "PV: generate higher-order views (false: order-1 views only)."),
+        "q_alpha": ParamSpec(q.alpha, "Q-learning: learning rate alpha.", 1e-9, 1.0),
+        "q_epsilon": ParamSpec(q.epsilon, "Q-learning: exploration probability epsilon.", 0.0, 1.0),
+    }
+
+
+PARAMETER_SPECS: dict[str, ParamSpec] = {}
 PARAMETER_NAMES: tuple[str, ...] = ("algorithm", "seed", *_TASK, *_PV, *_Q)
+
+
+def parameter_specs() -> dict[str, ParamSpec]:
+    """Every learner-side parameter with its spec (built once)."""
+    if not PARAMETER_SPECS:
+        PARAMETER_SPECS.update(_specs())
+    return PARAMETER_SPECS
 
 
 def _check_type(name: str, value: Any, expected: type) -> Any:
@@ -75,26 +119,20 @@ def params_from_dict(values: dict[str, Any]) -> RunParams:
     unknown = sorted(set(values) - set(PARAMETER_NAMES))
     if unknown:
         raise ValueError(f"unknown parameters {unknown}; known: {', '.join(PARAMETER_NAMES)}")
-    defaults = RunParams()
-    types = {"algorithm": str, "seed": int}
-    types.update({name: type(getattr(defaults.task, name)) for name in _TASK})
-    types.update({name: type(getattr(defaults.pv, name)) for name in _PV})
-    types.update({name: type(getattr(defaults.q, attr)) for name, attr in _Q.items()})
-    checked = {name: _check_type(name, value, types[name]) for name, value in values.items()}
-    from pv_gait.runner import ALGORITHMS
-
-    algorithm = checked.get("algorithm", defaults.algorithm)
-    if algorithm not in ALGORITHMS:
-        raise ValueError(f"parameter 'algorithm' must be one of {ALGORITHMS}, got {algorithm!r}")
-    seed = checked.get("seed", defaults.seed)
-    if seed < 0:
-        raise ValueError(f"parameter 'seed' must be >= 0, got {seed}")
+    specs = parameter_specs()
+    checked = {name: _check_type(name, value, type(specs[name].default)) for name, value in values.items()}
+    for name, value in checked.items():
+        spec = specs[name]
+        if spec.choices is not None and value not in spec.choices:
+            raise ValueError(f"parameter {name!r} must be one of {spec.choices}, got {value!r}")
+        if spec.low is not None and not isinstance(value, bool) and not spec.low <= value <= spec.high:
+            raise ValueError(f"parameter {name!r} must be in [{spec.low}, {spec.high}], got {value!r}")
     task = TaskConfig(**{k: v for k, v in checked.items() if k in _TASK})
     pv = PVConfig(**{k: v for k, v in checked.items() if k in _PV})
     q_values = {attr: checked[name] for name, attr in _Q.items() if name in checked}
     if "gamma" in checked:
         q_values["gamma"] = checked["gamma"]
-    return RunParams(algorithm, seed, task, pv, QConfig(**q_values))
+    return RunParams(checked.get("algorithm", "pv"), checked.get("seed", 0), task, pv, QConfig(**q_values))
 
 
 def load_params(path: "str | Path") -> RunParams:

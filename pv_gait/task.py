@@ -20,9 +20,22 @@ FALL_REWARD = -50.0
 OPTIMAL_AVERAGE = 25.0
 
 
+#: The reward's distance unit per metre of odometry: 1 unit = 1 mm.
+UNITS_PER_METRE = 1000.0
+
+
 def reward(advance: float, vetoed: bool) -> float:
     """The paper's reward: -50 for a vetoed (unstable) command, else the distance advanced."""
     return FALL_REWARD if vetoed else float(advance)
+
+
+def reward_from_odometry(previous_m: float, current_m: float, vetoed: bool) -> float:
+    """The reward as the learner measures it: the odometry difference in reward units.
+
+    Used in process and by the ROS learner node alike, so both compute the
+    very same floating-point reward from the same odometry values.
+    """
+    return reward((current_m - previous_m) * UNITS_PER_METRE, vetoed)
 
 
 @dataclass(frozen=True)
@@ -67,6 +80,7 @@ class GaitTask:
         self.config = config
         self.robot = HexapodModel(robot_rng, geometry)
         self.detector = FeatureDetector(feature_rng, config.n_irrelevant, config.irrelevant_rate)
+        self.odometry_m = 0.0  # distance walked, as a robot's odometry reports it
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -87,7 +101,8 @@ class GaitTask:
         (or :meth:`reset`) for the next feature vector: each detection draws the
         irrelevant features once, so the ROS graph and this class draw alike."""
         result = self.robot.step(action)
-        return reward(result.advance, result.vetoed), result
+        previous, self.odometry_m = self.odometry_m, self.odometry_m + result.advance / UNITS_PER_METRE
+        return reward_from_odometry(previous, self.odometry_m, result.vetoed), result
 
     def is_reset_step(self, t: int) -> bool:
         """True if the posture is renewed after the ``t``-th step (counting from 0)."""

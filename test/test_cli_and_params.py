@@ -29,9 +29,9 @@ def test_config_is_found_in_the_source_tree():
 @pytest.mark.parametrize("values,message", [
     ({"mu": "many"}, "must be of type int"),
     ({"gama": 0.9}, "unknown parameters"),
-    ({"beta": 1.5}, "beta must be in"),
+    ({"beta": 1.5}, "must be in"),
     ({"algorithm": "sarsa"}, "must be one of"),
-    ({"seed": -1}, "must be >= 0"),
+    ({"seed": -1}, "must be in \\[0"),
     ({"reset_every": True}, "must be an integer"),
 ])
 def test_invalid_parameters_are_rejected_clearly(values, message):
@@ -68,6 +68,6 @@ def test_cli_errors_are_one_line_without_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "pv_gait.cli", "demo", "--params-file", str(bad), "--quiet"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "tau must be an integer >= 1" in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "'tau' must be in [1, 10000], got 0" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "pv_gait.cli", "demo", "--steps", "-3"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr

@@ -1,0 +1,145 @@
+"""``hexapod_sim`` node: the kinematic hexapod behind the robot side of the contract.
+
+Publishes, for every control step k (header.stamp = k x 0.1 s): the 12 joint
+states, the body odometry, the stability report on the command that led to
+step k, and /clock. Executes the per-leg command for the current step only,
+after the stability check; an unstable command is not executed and is
+reported as vetoed. All physics lives in hexapod_sim.model; this node only
+translates messages.
+
+Modes:
+- lockstep (default): step k + 1 is computed when the command for step k
+  arrives, as fast as messages flow. If none arrives within
+  ``resend_timeout`` the observation of step k is published again, so a
+  (re)started learner resynchronises; a step is never executed twice.
+- realtime: a timer at ``control_rate`` executes the latest command for the
+  current step, or "all descend" (always stable) if none came in time.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sys
+import time
+
+from rclpy.node import Node
+
+from hexapod_sim.model import HexapodModel
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.seeding import spawn_rngs
+from pv_gait.task import UNITS_PER_METRE
+
+
+class HexapodSimNode(Node):
+    """Kinematic hexapod simulator node."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("hexapod_sim", **node_kwargs)
+        seed = declare(self, "seed", 0, "Seed of the initial postures (same stream as the in-process runs).", 0, 2**31 - 1)
+        self.mode = declare(self, "mode", "lockstep", "Stepping mode.", choices=("lockstep", "realtime"))
+        rate = declare(self, "control_rate", 10.0, "Control steps per second in realtime mode.", 0.1, 1000.0)
+        timeout = declare(self, "resend_timeout", 0.5, "Lockstep: seconds without a command before the current step is published again.", 0.01, 60.0)
+        self.reset_every = declare(self, "reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9)
+        self.max_steps = declare(self, "max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12)
+
+        self.robot = HexapodModel(spawn_rngs(seed)["robot"])
+        self.step = 0
+        self.distance_m = 0.0
+        self.vetoed = False
+        self.episode_start = True
+        self.executed = 0
+        self.vetoes = 0
+        self.resends = 0
+        self.monitor = InputMonitor(self)
+        self._pending: "int | None" = None  # realtime: latest command for the current step
+
+        qos = contract.TOPIC_QOS
+        self.pub_joints = self.create_publisher(contract.TOPIC_TYPES[contract.JOINT_STATES], contract.JOINT_STATES, qos[contract.JOINT_STATES])
+        self.pub_odom = self.create_publisher(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY, qos[contract.ODOMETRY])
+        self.pub_stability = self.create_publisher(contract.TOPIC_TYPES[contract.STABILITY], contract.STABILITY, qos[contract.STABILITY])
+        self.pub_clock = self.create_publisher(contract.TOPIC_TYPES[contract.CLOCK], contract.CLOCK, qos[contract.CLOCK])
+        self.create_subscription(contract.TOPIC_TYPES[contract.LEG_COMMANDS], contract.LEG_COMMANDS, self.on_command, qos[contract.LEG_COMMANDS])
+        self._last_publish = time.monotonic()
+        if self.mode == "lockstep":
+            self._timeout = timeout
+            self.create_timer(min(timeout, 0.1), self.on_resend_timer)
+        else:
+            self.create_timer(1.0 / rate, self.on_control_tick)
+        self.publish_state()
+        self.get_logger().info(f"hexapod_sim ready: {self.mode} mode, seed {seed}, new posture every {self.reset_every} steps")
+
+    @property
+    def finished(self) -> bool:
+        """True once max_steps commands were executed."""
+        return bool(self.max_steps) and self.step >= self.max_steps
+
+    def publish_state(self) -> None:
+        """Publish everything the robot measures at the current step."""
+        self.pub_clock.publish(contract.clock_msg(self.step))
+        self.pub_joints.publish(contract.model_joint_states(self.step, self.robot.positions, self.robot.in_air, self.robot.geometry))
+        self.pub_odom.publish(contract.odometry_msg(self.step, self.distance_m))
+        self.pub_stability.publish(contract.stability_msg(self.step, self.vetoed, self.episode_start))
+        self._last_publish = time.monotonic()
+
+    def execute(self, action: int) -> None:
+        """Run one control step with ``action`` and publish the new state."""
+        result = self.robot.step(action)  # the model vetoes unstable commands itself
+        self.executed += 1
+        self.vetoes += result.vetoed
+        self.distance_m += result.advance / UNITS_PER_METRE
+        self.vetoed = result.vetoed
+        self.step += 1
+        self.episode_start = bool(self.reset_every) and self.step % self.reset_every == 0
+        if self.episode_start:
+            self.robot.reset()
+        self.publish_state()
+
+    def on_command(self, msg) -> None:
+        """A per-leg command: executed only if it is valid and for the current step."""
+        try:
+            step, action = contract.parse_command(msg)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.LEG_COMMANDS, str(exc))
+            return
+        if step != self.step:
+            self.monitor.reject(contract.LEG_COMMANDS, "stale or duplicate step" if step < self.step else "future step")
+            return
+        if self.finished:
+            return
+        self.monitor.accept()
+        if self.mode == "lockstep":
+            self.execute(action)
+        else:
+            self._pending = action
+
+    def on_resend_timer(self) -> None:
+        """Lockstep: publish the current step again if the graph went quiet."""
+        if not self.finished and time.monotonic() - self._last_publish >= self._timeout:
+            self.resends += 1
+            self.publish_state()
+
+    def on_control_tick(self) -> None:
+        """Realtime: execute the command received for this step, or all descend."""
+        if self.finished:
+            return
+        action, self._pending = self._pending, None
+        if action is None:
+            self.monitor.reject(contract.LEG_COMMANDS, "no command before the control deadline (all descend)")
+            action = 0
+        self.execute(action)
+
+
+def _report(node: HexapodSimNode) -> str:
+    return (f"stopped at step {node.step}: {node.executed} commands, {node.vetoes} vetoed, "
+            f"{node.resends} re-sends, {sum(node.monitor.rejected.values())} inputs rejected")
+
+
+def main(args: "list[str] | None" = None) -> int:
+    """Console script ``hexapod_sim``."""
+    return run_node(HexapodSimNode, args, on_exit=_report)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,292 @@
+"""``pv-gait bringup``: the three nodes as separate processes, watched until done.
+
+Stands in for a launch file (launch_ros is not available as a wheel): starts
+``hexapod_sim``, ``feature_detector`` and ``learner`` as OS processes on one
+ROS domain (localhost-only discovery by default), shows a progress bar with
+the running average reward, stops after N steps or on Ctrl-C, shuts every
+process down (SIGINT, then SIGTERM, then SIGKILL; children also die with
+their parent), and prints a summary.
+
+The watcher is an ordinary subscriber of the robot-side topics: it computes
+the reward exactly as the learner does (contract + pv_gait.task), so the
+summary needs nothing the robot would not publish.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pv_gait.params import config_dir, load_params
+
+#: Console-script module of each node.
+NODE_MODULES = {
+    "hexapod_sim": "hexapod_sim.sim_node",
+    "feature_detector": "pv_gait.ros.feature_detector_node",
+    "learner": "pv_gait.ros.learner_node",
+}
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
+    """Ask Linux to SIGTERM this child when the bringup process dies (no orphans)."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def ros_environment(domain_id: "int | None", localhost_only: bool = True) -> dict[str, str]:
+    """The environment of the node processes: inherited, plus domain and discovery range."""
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    if localhost_only:
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if "ROS_LOG_DIR" not in env:
+        home = Path(env.get("HOME", "/nonexistent"))
+        if not os.access(home, os.W_OK):
+            env["ROS_LOG_DIR"] = str(Path.cwd() / ".ros" / "log")
+    return env
+
+
+@dataclass
+class NodeProcess:
+    """One node as an OS process."""
+
+    name: str
+    argv: list[str]
+    env: dict[str, str]
+    log_path: Path
+    proc: "subprocess.Popen[bytes] | None" = None
+    restarts: int = 0
+
+    def start(self) -> None:
+        log = self.log_path.open("ab")
+        self.proc = subprocess.Popen(self.argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        log.close()
+
+    @property
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> "int | None":
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit status."""
+        if self.proc is None:
+            return None
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            if self.proc.poll() is not None:
+                break
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        return self.proc.poll()
+
+
+def node_command(name: str, params_file: "Path | None", overrides: dict[str, object]) -> list[str]:
+    """argv of one node: ``python -m <module> --ros-args [--params-file F] -p k:=v ...``."""
+    argv = [sys.executable, "-m", NODE_MODULES[name], "--ros-args"]
+    if params_file is not None:
+        argv += ["--params-file", str(params_file)]
+    for key, value in overrides.items():
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        argv += ["-p", f"{key}:={text}"]
+    return argv
+
+
+@dataclass
+class RunLog:
+    """Per-step reports and commands as the watcher saw them; rewards computed once per step."""
+
+    odometry: dict[int, float] = field(default_factory=dict)
+    vetoed: dict[int, bool] = field(default_factory=dict)
+    actions: dict[int, int] = field(default_factory=dict)
+    reward_by_step: dict[int, float] = field(default_factory=dict)
+
+    def add_odometry(self, step: int, x: float) -> None:
+        self.odometry[step] = x
+        self._settle(step)
+        self._settle(step + 1)
+
+    def add_stability(self, step: int, vetoed: bool) -> None:
+        self.vetoed[step] = vetoed
+        self._settle(step)
+
+    def _settle(self, k: int) -> None:
+        """Reward of the command of step k - 1, once odometry k - 1, k and stability k are in."""
+        from pv_gait.task import reward_from_odometry
+
+        if k >= 1 and k not in self.reward_by_step and k - 1 in self.odometry and k in self.odometry and k in self.vetoed:
+            self.reward_by_step[k] = reward_from_odometry(self.odometry[k - 1], self.odometry[k], self.vetoed[k])
+
+    def rewards(self) -> np.ndarray:
+        """Rewards in step order."""
+        return np.array([self.reward_by_step[k] for k in sorted(self.reward_by_step)])
+
+    def recent_mean(self, n: int) -> "float | None":
+        """Mean reward of the last ``n`` settled steps."""
+        if not self.reward_by_step:
+            return None
+        last = max(self.reward_by_step)
+        values = [self.reward_by_step[k] for k in range(max(1, last - n + 1), last + 1) if k in self.reward_by_step]
+        return float(np.mean(values))
+
+    @property
+    def last_step(self) -> int:
+        return max(self.odometry, default=0)
+
+
+def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, env: dict[str, str]) -> RunLog:
+    """Subscribe to the graph and follow it until ``steps`` steps are done (or a node dies)."""
+    os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+    from tqdm import tqdm
+
+    from pv_gait.ros import contract
+
+    log = RunLog()
+    rclpy.init(args=None)
+    node = Node("pv_gait_bringup")
+    qos, types = contract.TOPIC_QOS, contract.TOPIC_TYPES
+
+    def on_odom(msg) -> None:
+        try:
+            step, x = contract.parse_odometry(msg)
+        except contract.ContractError:
+            return
+        log.add_odometry(step, x)
+
+    def on_stability(msg) -> None:
+        try:
+            report = contract.parse_stability(msg)
+        except contract.ContractError:
+            return
+        log.add_stability(report.step, report.vetoed)
+
+    def on_command(msg) -> None:
+        try:
+            step, action = contract.parse_command(msg)
+        except contract.ContractError:
+            return
+        log.actions[step] = action
+
+    node.create_subscription(types[contract.ODOMETRY], contract.ODOMETRY, on_odom, qos[contract.ODOMETRY])
+    node.create_subscription(types[contract.STABILITY], contract.STABILITY, on_stability, qos[contract.STABILITY])
+    node.create_subscription(types[contract.LEG_COMMANDS], contract.LEG_COMMANDS, on_command, qos[contract.LEG_COMMANDS])
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    bar = tqdm(total=steps, unit="step", disable=args.quiet)
+    last_change, last_seen = time.monotonic(), -1
+    try:
+        while log.last_step < steps:
+            executor.spin_once(timeout_sec=0.05)
+            done = log.last_step
+            if done != last_seen:
+                last_seen, last_change = done, time.monotonic()
+                if done - bar.n >= 100 or done >= steps:
+                    recent = log.recent_mean(1000)
+                    bar.update(done - bar.n)
+                    bar.set_postfix(avg_reward="-" if recent is None else f"{recent:6.2f}")
+            dead = [p.name for p in processes if not p.alive]
+            if dead:
+                raise RuntimeError(f"node(s) {', '.join(dead)} exited; see {processes[0].log_path.parent}")
+            if time.monotonic() - last_change > args.stall_timeout:
+                raise RuntimeError(f"no progress for {args.stall_timeout} s at step {log.last_step}")
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print("\ninterrupted", file=sys.stderr)
+    finally:
+        bar.close()
+        executor.remove_node(node)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return log
+
+
+def summarise(log: RunLog, window: int) -> list[str]:
+    """Lines of the final summary."""
+    from pv_gait.gait import dominant_pattern
+
+    rewards = log.rewards()
+    if rewards.size == 0:
+        return ["no complete step was observed"]
+    window = min(window, rewards.size)
+    steps = sorted(log.actions)[-window:]
+    vetoed = [log.vetoed.get(k + 1, False) for k in steps]
+    pattern = dominant_pattern(np.array([log.actions[k] for k in steps]), np.array(vetoed))
+    return [f"steps: {log.last_step}",
+            f"average reward over the last {window} steps: {rewards[-window:].mean():.2f} (whole run {rewards.mean():.2f}; optimum 25)",
+            f"commands vetoed as unstable: {sum(log.vetoed.values())}",
+            "gait over the last window (legs stepping together): " + (", ".join(f"{n} {s:.0%}" for n, s in pattern) or "none")]
+
+
+def cmd_bringup(args: argparse.Namespace) -> int:
+    """``pv-gait bringup``."""
+    params_file = Path(args.params_file) if args.params_file else config_dir() / "paper.yaml"
+    params = load_params(params_file)  # validated here: a bad file fails before any process starts
+    algorithm = args.algorithm or params.algorithm
+    seed = params.seed if args.seed is None else args.seed
+    env = ros_environment(args.domain_id)
+    log_dir = Path(args.log_dir or Path(".ros") / "bringup" / time.strftime("%Y%m%d-%H%M%S"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    overrides = {
+        "hexapod_sim": {"seed": seed, "max_steps": args.steps, "mode": args.mode},
+        "feature_detector": {"seed": seed},
+        "learner": {"seed": seed, "algorithm": algorithm},
+    }
+    processes = [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
+                 for name in NODE_MODULES]
+    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, "
+          f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
+    status = 0
+    try:
+        # Downstream first, so the first observation finds its subscribers.
+        for proc in reversed(processes):
+            proc.start()
+        log = watch(args, processes, args.steps, env)
+    except RuntimeError as exc:
+        print(f"pv-gait bringup: error: {exc}", file=sys.stderr)
+        log, status = None, 1
+    finally:
+        codes = {p.name: p.stop() for p in processes}
+    bad = {name: code for name, code in codes.items() if code not in (0, None, -signal.SIGINT)}
+    if log is not None:
+        for line in summarise(log, args.window):
+            print(line)
+    print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    if bad:
+        status = status or 1
+    return status
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``bringup`` on the pv-gait command line."""
+    from pv_gait.cli import _nonnegative_int, _positive_int
+    from pv_gait.runner import ALGORITHMS
+
+    p = sub.add_parser("bringup", help="run the three nodes as separate processes and watch them learn")
+    p.add_argument("--steps", type=_positive_int, default=20000, help="control steps (default 20000)")
+    p.add_argument("--algorithm", choices=ALGORITHMS, help="learner (default: from the parameter file)")
+    p.add_argument("--params-file", help="ROS 2 parameter file for all nodes (default: config/paper.yaml)")
+    p.add_argument("--seed", type=_nonnegative_int, help="seed of every node (default: from the parameter file)")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="simulator stepping (default lockstep)")
+    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
+                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    p.add_argument("--window", type=_positive_int, default=1000, help="steps of the final average (default 1000)")
+    p.add_argument("--stall-timeout", type=float, default=30.0, help="give up after this many seconds without progress")
+    p.add_argument("--log-dir", help="directory of the node logs (default .ros/bringup/<time>)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_bringup)

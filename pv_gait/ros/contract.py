@@ -1,0 +1,295 @@
+"""The topic contract between the robot side and the learning side.
+
+Every topic name, message type, QoS profile, message builder and parser of the
+pv_gait graph lives here; nodes import them and write no topic string or QoS
+literal of their own. docs/interfaces.md is the human-readable version of this
+module. Only standard messages from ROS 2 common interfaces are used.
+
+Step attribution: every per-step message carries ``header.stamp`` = step index
+x ``STEP_PERIOD`` (0.1 s of sim time from the start of the run), so a
+subscriber knows which control step a message belongs to whatever the order,
+duplication or delay of arrival. Parsers return that step index.
+
+Parsers validate everything and raise :class:`ContractError` with a message
+saying what is wrong; handlers count and report such messages and never act on
+them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from hexapod_sim.model import LEGS, N_LEGS, Geometry
+from pv_gait.task import UNITS_PER_METRE  # noqa: F401  (part of the contract: 1 unit = 1 mm)
+
+# -- names and types -------------------------------------------------------------
+
+JOINT_STATES = "/hexapod/joint_states"  # robot -> : sensor_msgs/JointState
+ODOMETRY = "/hexapod/odom"  # robot -> : nav_msgs/Odometry
+STABILITY = "/hexapod/stability"  # robot -> : diagnostic_msgs/DiagnosticArray
+LEG_COMMANDS = "/hexapod/leg_commands"  # learner -> robot : sensor_msgs/JointState
+FEATURES = "/hexapod/features"  # feature detector -> learner : sensor_msgs/JointState
+CLOCK = "/clock"  # robot (lockstep) -> : rosgraph_msgs/Clock
+DIAGNOSTICS = "/diagnostics"  # every node -> : diagnostic_msgs/DiagnosticArray (input problems)
+
+#: Every topic of the contract with its message type (used by recorder and replay).
+TOPIC_TYPES: dict[str, type] = {
+    JOINT_STATES: JointState,
+    ODOMETRY: Odometry,
+    STABILITY: DiagnosticArray,
+    LEG_COMMANDS: JointState,
+    FEATURES: JointState,
+    CLOCK: Clock,
+    DIAGNOSTICS: DiagnosticArray,
+}
+
+# -- QoS -------------------------------------------------------------------------
+
+#: Per-step topics: reliable (a lost message would stall lockstep), volatile
+#: (late joiners resynchronise on the next step or re-send), a queue deep
+#: enough to absorb bursts of re-sends.
+STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+#: /clock: reliable, depth 1; compatible with rclpy's best-effort time source.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+TOPIC_QOS: dict[str, QoSProfile] = {name: STEP_QOS for name in TOPIC_TYPES}
+TOPIC_QOS[CLOCK] = CLOCK_QOS
+TOPIC_QOS[DIAGNOSTICS] = DIAGNOSTICS_QOS
+
+# -- units -------------------------------------------------------------------------
+
+STEP_PERIOD_NS = 100_000_000
+"""Sim time of one control step: 0.1 s."""
+ALPHA_LIMIT = 0.4
+"""Swing joint angle (rad) at the advanced limit +X; alpha = position / X * ALPHA_LIMIT."""
+LIFT_UP = 0.5
+"""Lift joint angle (rad) of a leg in the air; 0 on the ground."""
+BODY_WEIGHT = 10.0
+"""Newtons shared by the supporting feet of the kinematic robot."""
+CONTACT_THRESHOLD = 0.5
+"""A foot carrying at least this vertical force (N) is on the ground."""
+ALPHA_JOINTS = tuple(f"{leg}_alpha" for leg in LEGS)
+LIFT_JOINTS = tuple(f"{leg}_beta" for leg in LEGS)
+
+
+class ContractError(ValueError):
+    """A message that does not satisfy the contract."""
+
+
+# -- step stamps ---------------------------------------------------------------------
+
+def step_stamp(step: int) -> Time:
+    """header.stamp of control step ``step``."""
+    if step < 0:
+        raise ContractError(f"step must be >= 0, got {step}")
+    ns = step * STEP_PERIOD_NS
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_step(stamp: Time) -> int:
+    """Control step of a header.stamp; ContractError if it is not on the step grid."""
+    ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    if stamp.sec < 0 or ns % STEP_PERIOD_NS:
+        raise ContractError(f"stamp {stamp.sec}.{stamp.nanosec:09d} is not a multiple of the step period")
+    return ns // STEP_PERIOD_NS
+
+
+def clock_msg(step: int) -> Clock:
+    """/clock message of step ``step``."""
+    return Clock(clock=step_stamp(step))
+
+
+def _finite(values: "list[float] | np.ndarray", what: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ContractError(f"{what} contains NaN or infinity")
+    return arr
+
+
+def _by_name(msg: JointState, names: tuple[str, ...], what: str) -> np.ndarray:
+    """Positions of ``msg`` reordered to ``names``; every name exactly once."""
+    got = list(msg.name)
+    if len(got) != len(set(got)):
+        raise ContractError(f"{what}: duplicate names")
+    if set(got) != set(names):
+        missing, unknown = sorted(set(names) - set(got)), sorted(set(got) - set(names))
+        raise ContractError(f"{what}: missing names {missing}, unknown names {unknown}")
+    if len(msg.position) != len(got):
+        raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions")
+    pos = _finite(msg.position, f"{what} positions")
+    order = [got.index(n) for n in names]
+    return pos[order]
+
+
+# -- robot side: leg states ------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LegStates:
+    """What the robot measures of its legs at one step."""
+
+    step: int
+    alpha: np.ndarray  # swing angle per leg (rad), + = foot forward
+    lift: np.ndarray  # lift angle per leg (rad)
+    foot_force: np.ndarray  # vertical foot force per leg (N)
+
+    @property
+    def in_air(self) -> np.ndarray:
+        """True for each foot that carries less than CONTACT_THRESHOLD."""
+        return self.foot_force < CONTACT_THRESHOLD
+
+
+def joint_states_msg(step: int, alpha: np.ndarray, lift: np.ndarray, foot_force: np.ndarray) -> JointState:
+    """JointState of the 12 joints: positions (rad), effort of the lift joints = foot force (N)."""
+    msg = JointState()
+    msg.header.stamp = step_stamp(step)
+    msg.header.frame_id = "base_link"
+    msg.name = list(ALPHA_JOINTS + LIFT_JOINTS)
+    msg.position = [float(v) for v in alpha] + [float(v) for v in lift]
+    msg.effort = [0.0] * N_LEGS + [float(v) for v in foot_force]
+    return msg
+
+
+def parse_joint_states(msg: JointState) -> LegStates:
+    """LegStates from a JointState; ContractError if names, lengths or values are off."""
+    names = ALPHA_JOINTS + LIFT_JOINTS
+    pos = _by_name(msg, names, "joint_states")
+    if len(msg.effort) != len(msg.name):
+        raise ContractError(f"joint_states: {len(msg.name)} names but {len(msg.effort)} efforts")
+    order = [list(msg.name).index(n) for n in names]
+    effort = _finite(msg.effort, "joint_states efforts")[order]
+    alpha, lift, force = pos[:N_LEGS], pos[N_LEGS:], effort[N_LEGS:]
+    if np.any(np.abs(alpha) > ALPHA_LIMIT * 1.5):
+        raise ContractError(f"joint_states: swing angle out of range (|alpha| <= {1.5 * ALPHA_LIMIT} rad): {alpha.tolist()}")
+    if np.any(force < 0):
+        raise ContractError("joint_states: negative foot force")
+    return LegStates(stamp_step(msg.header.stamp), alpha, lift, force)
+
+
+def model_joint_states(step: int, positions: np.ndarray, in_air: np.ndarray, geometry: Geometry = Geometry()) -> JointState:
+    """What the kinematic robot publishes for its state: angles from positions, weight shared by the feet on the ground."""
+    positions, in_air = np.asarray(positions, dtype=float), np.asarray(in_air, dtype=bool)
+    alpha = positions / geometry.half_swing * ALPHA_LIMIT
+    lift = np.where(in_air, LIFT_UP, 0.0)
+    on_ground = ~in_air
+    force = np.where(on_ground, BODY_WEIGHT / max(1, int(on_ground.sum())), 0.0)
+    return joint_states_msg(step, alpha, lift, force)
+
+
+# -- robot side: odometry and stability ---------------------------------------------------
+
+def odometry_msg(step: int, distance_m: float) -> Odometry:
+    """Body pose: x = distance walked (m) in the odom frame."""
+    msg = Odometry()
+    msg.header.stamp = step_stamp(step)
+    msg.header.frame_id = "odom"
+    msg.child_frame_id = "base_link"
+    msg.pose.pose.position.x = float(distance_m)
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def parse_odometry(msg: Odometry) -> tuple[int, float]:
+    """(step, distance walked in m)."""
+    x = msg.pose.pose.position.x
+    if not math.isfinite(x):
+        raise ContractError("odometry: position is NaN or infinite")
+    return stamp_step(msg.header.stamp), float(x)
+
+
+STABILITY_NAME = "hexapod: stability"
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The robot's report at a step on the command that led to it."""
+
+    step: int
+    vetoed: bool  # the command for step - 1 failed the stability check and was not executed
+    episode_start: bool  # the robot was put in a new posture: no transition into this step
+
+
+def stability_msg(step: int, vetoed: bool, episode_start: bool = False) -> DiagnosticArray:
+    """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed."""
+    status = DiagnosticStatus()
+    status.name = STABILITY_NAME
+    status.hardware_id = "hexapod"
+    status.level = DiagnosticStatus.WARN if vetoed else DiagnosticStatus.OK
+    status.message = "command vetoed: support unstable, not executed" if vetoed else "stable"
+    status.values = [KeyValue(key="step", value=str(step)), KeyValue(key="vetoed", value=str(vetoed).lower()),
+                     KeyValue(key="episode_start", value=str(episode_start).lower())]
+    msg = DiagnosticArray()
+    msg.header.stamp = step_stamp(step)
+    msg.status = [status]
+    return msg
+
+
+def parse_stability(msg: DiagnosticArray) -> Stability:
+    """Stability from a DiagnosticArray with the stability status."""
+    statuses = [s for s in msg.status if s.name == STABILITY_NAME]
+    if len(statuses) != 1:
+        raise ContractError(f"stability: expected one status named {STABILITY_NAME!r}, got {len(statuses)}")
+    values = {kv.key: kv.value for kv in statuses[0].values}
+    step = stamp_step(msg.header.stamp)
+    flags = {}
+    for key in ("vetoed", "episode_start"):
+        if values.get(key) not in ("true", "false"):
+            raise ContractError(f"stability: value {key!r} must be 'true' or 'false', got {values.get(key)!r}")
+        flags[key] = values[key] == "true"
+    if values.get("step") != str(step):
+        raise ContractError(f"stability: value 'step' {values.get('step')!r} disagrees with the stamp (step {step})")
+    return Stability(step, flags["vetoed"], flags["episode_start"])
+
+
+# -- learning side: commands and features ------------------------------------------------
+
+def command_msg(step: int, action: int) -> JointState:
+    """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend."""
+    msg = JointState()
+    msg.header.stamp = step_stamp(step)
+    msg.header.frame_id = "base_link"
+    msg.name = list(LEGS)
+    msg.position = [float(action >> j & 1) for j in range(N_LEGS)]
+    return msg
+
+
+def parse_command(msg: JointState) -> tuple[int, int]:
+    """(step, action) of a command; ContractError unless every leg gets exactly 0 or 1."""
+    pos = _by_name(msg, LEGS, "leg_commands")
+    if not np.all((pos == 0.0) | (pos == 1.0)):
+        raise ContractError(f"leg_commands: every position must be 0 (descend) or 1 (step), got {pos.tolist()}")
+    return stamp_step(msg.header.stamp), int(sum(1 << j for j in range(N_LEGS) if pos[j] == 1.0))
+
+
+def features_msg(step: int, names: tuple[str, ...], values: np.ndarray) -> JointState:
+    """The binary feature vector of ``step``, self-describing: name = feature names, position = 0/1."""
+    msg = JointState()
+    msg.header.stamp = step_stamp(step)
+    msg.header.frame_id = "features"
+    msg.name = list(names)
+    msg.position = [1.0 if v else 0.0 for v in values]
+    return msg
+
+
+def parse_features(msg: JointState, names: tuple[str, ...]) -> tuple[int, np.ndarray]:
+    """(step, bool vector in the order of ``names``); ContractError if the layout differs."""
+    if tuple(msg.name) != tuple(names):
+        raise ContractError(f"features: layout does not match the learner's {len(names)} features "
+                            f"(got {len(msg.name)} names, first difference at "
+                            f"{next((k for k, (a, b) in enumerate(zip(msg.name, names)) if a != b), min(len(msg.name), len(names)))})")
+    pos = _finite(msg.position, "features")
+    if len(pos) != len(names) or not np.all((pos == 0.0) | (pos == 1.0)):
+        raise ContractError("features: values must be 0 or 1, one per name")
+    return stamp_step(msg.header.stamp), pos == 1.0

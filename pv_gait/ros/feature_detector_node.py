@@ -1,0 +1,67 @@
+"""``feature_detector`` node: leg states in, the paper's binary features out.
+
+Subscribes to the robot's joint states and publishes, with the same step
+stamp, the 24 features (+ K irrelevant random ones) computed by
+pv_gait.features. A re-published step gets the features already computed for
+it (the random ones are not drawn again), so re-sends never change what the
+learner sees.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sys
+
+from rclpy.node import Node
+
+from pv_gait.features import FeatureDetector
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.seeding import spawn_rngs
+
+
+class FeatureDetectorNode(Node):
+    """Binary feature detectors over the robot's measured leg states."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("feature_detector", **node_kwargs)
+        seed = declare(self, "seed", 0, "Seed of the irrelevant features (same stream as the in-process runs).", 0, 2**31 - 1)
+        k = declare(self, "n_irrelevant", 0, "Number K of irrelevant random features appended to the 24.", 0, 100000)
+        rate = declare(self, "irrelevant_rate", 0.5, "Probability that an irrelevant feature is active.", 0.0, 1.0)
+        self.detector = FeatureDetector(spawn_rngs(seed)["features"], k, rate)
+        self.monitor = InputMonitor(self)
+        self.last_step = -1
+        self._last_msg = None
+        self.pub = self.create_publisher(contract.TOPIC_TYPES[contract.FEATURES], contract.FEATURES, contract.TOPIC_QOS[contract.FEATURES])
+        self.create_subscription(contract.TOPIC_TYPES[contract.JOINT_STATES], contract.JOINT_STATES, self.on_joint_states,
+                                 contract.TOPIC_QOS[contract.JOINT_STATES])
+        self.get_logger().info(f"feature_detector ready: {self.detector.n_features} features (K = {k})")
+
+    def on_joint_states(self, msg) -> None:
+        """Publish the features of the step these joint states belong to."""
+        try:
+            legs = contract.parse_joint_states(msg)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.JOINT_STATES, str(exc))
+            return
+        if legs.step == self.last_step and self._last_msg is not None:
+            self.pub.publish(self._last_msg)  # a re-send: same features, no new draws
+            return
+        if legs.step < self.last_step:
+            self.monitor.reject(contract.JOINT_STATES, "stale step")
+            return
+        self.monitor.accept()
+        values = self.detector.detect(legs.in_air, legs.alpha)  # Advanced(x) iff alpha > 0
+        self._last_msg = contract.features_msg(legs.step, self.detector.names, values)
+        self.last_step = legs.step
+        self.pub.publish(self._last_msg)
+
+
+def main(args: "list[str] | None" = None) -> int:
+    """Console script ``feature_detector``."""
+    return run_node(FeatureDetectorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""``learner`` node: features and the robot's reports in, per-leg commands out.
+
+For every control step k it waits until it has the features, the odometry and
+the stability report of k (any arrival order), then:
+
+1. learns from the transition k-1 -> k, with the reward computed from what the
+   robot measured (odometry difference; -50 if the command was vetoed), unless
+   the robot reports a new episode (new posture) or step k-1 was not seen;
+2. picks the action for k and publishes it, stamped k.
+
+A step already answered is answered again with the same command (the robot
+re-published it) and never learned twice; older steps are ignored. The
+algorithm is chosen by the ``algorithm`` parameter (pv, qlearning, handcoded).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.node import Node
+
+from hexapod_sim.model import N_ACTIONS
+from pv_gait.features import feature_names
+from pv_gait.params import params_from_dict, parameter_specs
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.runner import make_learner
+from pv_gait.seeding import spawn_rngs
+from pv_gait.task import reward_from_odometry
+
+
+@dataclass
+class StepParts:
+    """What the learner has received so far for one control step."""
+
+    features: "np.ndarray | None" = None
+    odometry: "float | None" = None
+    stability: "contract.Stability | None" = None
+
+    @property
+    def complete(self) -> bool:
+        return self.features is not None and self.odometry is not None and self.stability is not None
+
+
+@dataclass
+class Decision:
+    """The last step acted on."""
+
+    step: int
+    features: np.ndarray
+    odometry: float
+    action: int
+    msg: object = field(repr=False)
+
+
+class LearnerNode(Node):
+    """Runs a learner against the topic contract."""
+
+    #: Incomplete steps kept while waiting for their parts.
+    WINDOW = 64
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("learner", **node_kwargs)
+        # The robot side owns the postures and the feature detector the random features.
+        values = {name: declare(self, name, spec.default, spec.description, spec.low, spec.high, spec.choices)
+                  for name, spec in parameter_specs().items() if name not in ("reset_every", "irrelevant_rate")}
+        params = params_from_dict(values)
+        self.algorithm = params.algorithm
+        self.names = feature_names(params.task.n_irrelevant)
+        self.learner = make_learner(params.algorithm, params.task.n_irrelevant, spawn_rngs(params.seed)["learner"],
+                                    params.pv, params.q)
+        self.monitor = InputMonitor(self)
+        self.parts: dict[int, StepParts] = {}
+        self.last: "Decision | None" = None
+        self.learned = 0
+        self.rewards: list[float] = []
+
+        qos, types = contract.TOPIC_QOS, contract.TOPIC_TYPES
+        self.pub = self.create_publisher(types[contract.LEG_COMMANDS], contract.LEG_COMMANDS, qos[contract.LEG_COMMANDS])
+        self.create_subscription(types[contract.FEATURES], contract.FEATURES, self.on_features, qos[contract.FEATURES])
+        self.create_subscription(types[contract.ODOMETRY], contract.ODOMETRY, self.on_odometry, qos[contract.ODOMETRY])
+        self.create_subscription(types[contract.STABILITY], contract.STABILITY, self.on_stability, qos[contract.STABILITY])
+        self.get_logger().info(f"learner ready: {self.algorithm}, {len(self.names)} features, {N_ACTIONS} actions")
+
+    # -- message handlers: parse, validate, store ----------------------------------
+    def _slot(self, topic: str, step: int) -> "StepParts | None":
+        if self.last is not None and step < self.last.step:
+            self.monitor.reject(topic, "stale step")
+            return None
+        if step not in self.parts and len(self.parts) >= self.WINDOW:
+            del self.parts[min(self.parts)]  # bounded memory: the oldest incomplete step goes
+        return self.parts.setdefault(step, StepParts())
+
+    def on_features(self, msg) -> None:
+        try:
+            step, values = contract.parse_features(msg, self.names)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.FEATURES, str(exc))
+            return
+        slot = self._slot(contract.FEATURES, step)
+        if slot is not None:
+            slot.features = values
+            self._advance(step)
+
+    def on_odometry(self, msg) -> None:
+        try:
+            step, x = contract.parse_odometry(msg)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.ODOMETRY, str(exc))
+            return
+        slot = self._slot(contract.ODOMETRY, step)
+        if slot is not None:
+            slot.odometry = x
+            self._advance(step)
+
+    def on_stability(self, msg) -> None:
+        try:
+            report = contract.parse_stability(msg)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.STABILITY, str(exc))
+            return
+        slot = self._slot(contract.STABILITY, report.step)
+        if slot is not None:
+            slot.stability = report
+            self._advance(report.step)
+
+    # -- the control step ---------------------------------------------------------
+    def _advance(self, step: int) -> None:
+        slot = self.parts.get(step)
+        if slot is None or not slot.complete:
+            return
+        last = self.last
+        if last is not None and step == last.step:
+            # The robot published this step again: answer again, learn nothing.
+            del self.parts[step]
+            self.pub.publish(last.msg)
+            return
+        self.monitor.accept()
+        assert slot.features is not None and slot.odometry is not None and slot.stability is not None
+        if last is not None and step == last.step + 1 and not slot.stability.episode_start:
+            r = reward_from_odometry(last.odometry, slot.odometry, slot.stability.vetoed)
+            self.learner.learn(last.features, last.action, r, slot.features)
+            self.learned += 1
+            self.rewards.append(r)
+        action = self.learner.act(slot.features)
+        msg = contract.command_msg(step, action)
+        self.last = Decision(step, slot.features, slot.odometry, action, msg)
+        for old in [k for k in self.parts if k <= step]:
+            del self.parts[old]
+        self.pub.publish(msg)
+
+
+def _report(node: LearnerNode) -> str:
+    last = "none" if node.last is None else str(node.last.step)
+    return (f"stopped: last step {last}, {node.learned} transitions learned, "
+            f"{sum(node.monitor.rejected.values())} inputs rejected")
+
+
+def main(args: "list[str] | None" = None) -> int:
+    """Console script ``learner``."""
+    return run_node(LearnerNode, args, on_exit=_report)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

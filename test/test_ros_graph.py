@@ -1,0 +1,147 @@
+"""The three nodes as separate OS processes on a private domain: learning, equivalence, resynchronisation."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pv_gait.bringup import NodeProcess, RunLog, node_command, ros_environment
+from pv_gait.params import config_dir
+from pv_gait.ros import contract
+from pv_gait.runner import run
+from pv_gait.task import TaskConfig
+from ros_harness import RosHarness
+
+
+class Graph:
+    """Node processes plus an in-test watcher of the robot-side topics."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+        self.procs: dict[str, NodeProcess] = {}
+        self.ros = RosHarness()
+        self.log = RunLog()
+        self.ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
+                                           lambda m: self.log.add_odometry(*contract.parse_odometry(m)), contract.STEP_QOS)
+        self.ros.probe.create_subscription(contract.TOPIC_TYPES[contract.STABILITY], contract.STABILITY,
+                                           lambda m: self._stability(contract.parse_stability(m)), contract.STEP_QOS)
+        self.episode_starts: set[int] = set()
+
+    def _stability(self, report: contract.Stability) -> None:
+        self.log.add_stability(report.step, report.vetoed)
+        if report.episode_start:
+            self.episode_starts.add(report.step)
+
+    def start(self, name: str, **overrides) -> NodeProcess:
+        proc = NodeProcess(name, node_command(name, config_dir() / "paper.yaml", overrides), self.env, self.tmp / f"{name}.log")
+        proc.start()
+        self.procs[name] = proc
+        return proc
+
+    def wait_steps(self, steps: int, timeout: float) -> None:
+        def done() -> bool:
+            dead = [n for n, p in self.procs.items() if not p.alive and p.proc.returncode not in (0, None)]
+            assert not dead, f"{dead} died: " + "".join((self.tmp / f"{n}.log").read_text()[-2000:] for n in dead)
+            return self.log.last_step >= steps and len(self.log.reward_by_step) >= steps
+        self.ros.spin_until(done, timeout, f"{steps} steps (at {self.log.last_step})")
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            proc.stop()
+        self.ros.close()
+
+
+@pytest.fixture
+def graph(tmp_path):
+    g = Graph(tmp_path)
+    yield g
+    g.close()
+
+
+def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(graph):
+    steps, seed = 600, 4  # three posture resets, two irrelevant features
+    graph.start("learner", seed=seed, n_irrelevant=2)
+    graph.start("feature_detector", seed=seed, n_irrelevant=2)
+    graph.start("hexapod_sim", seed=seed, max_steps=steps)
+    graph.wait_steps(steps, timeout=120)
+    ros_rewards = graph.log.rewards()
+    in_process = run("pv", seed, steps, TaskConfig(n_irrelevant=2)).rewards
+    assert ros_rewards.shape == (steps,)
+    assert np.array_equal(ros_rewards, in_process)
+    assert graph.episode_starts == {0, 200, 400, 600}
+
+
+def test_three_processes_learn_through_ros(graph):
+    steps = 4000
+    for name in ("learner", "feature_detector", "hexapod_sim"):
+        graph.start(name, seed=2, **({"max_steps": steps} if name == "hexapod_sim" else {}))
+    graph.wait_steps(steps, timeout=240)
+    rewards = graph.log.rewards()
+    rng = np.random.default_rng(0)
+    random = run("pv", 2, 2000, learner=_RandomPolicy(rng)).rewards  # the same task under random commands
+    assert rewards[-1000:].mean() > random.mean() + 20  # clearly above random (about -25)
+
+
+class _RandomPolicy:
+    n_features, n_actions, values_stored = 24, 64, 0
+
+    def __init__(self, rng):
+        self.rng = rng
+
+    def act(self, features):
+        return int(self.rng.integers(64))
+
+    def learn(self, *args):
+        pass
+
+
+def test_late_and_restarted_learner_resynchronise_and_no_step_is_counted_twice(graph):
+    graph.start("feature_detector")
+    sim = graph.start("hexapod_sim", resend_timeout=0.2)
+    graph.ros.spin_for(2.0)  # nobody answers: the simulator keeps re-publishing step 0
+    assert graph.log.last_step == 0
+    learner = graph.start("learner")  # late
+    graph.wait_steps(300, timeout=60)
+    learner.proc.send_signal(signal.SIGKILL)  # crash mid-run
+    learner.proc.wait(10)
+    graph.ros.spin_for(0.5)  # let a command already in flight land
+    stalled_at = graph.log.last_step
+    graph.ros.spin_for(1.0)
+    assert graph.log.last_step == stalled_at  # lockstep: nothing executes without a learner
+    graph.start("learner")
+    graph.wait_steps(stalled_at + 300, timeout=60)
+    sim.stop()
+    report = (graph.tmp / "hexapod_sim.log").read_text()
+    executed = int(report.split("stopped at step ")[1].split(":")[1].split()[0])
+    step = int(report.split("stopped at step ")[1].split(":")[0])
+    assert executed == step  # one command executed per step, never two
+    assert sorted(graph.log.odometry) == list(range(step + 1))
+
+
+def test_nodes_load_parameter_files_and_refuse_invalid_values(tmp_path):
+    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    mu: 0\n")
+    proc = subprocess.run(node_command("learner", bad, {}), env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "invalid parameter" in proc.stderr and "mu" in proc.stderr and "Traceback" not in proc.stderr
+    for name in ("hexapod_sim", "feature_detector", "learner"):
+        p = NodeProcess(name, node_command(name, config_dir() / "irrelevant_features.yaml", {}), env, tmp_path / f"{name}.log")
+        p.start()
+        time.sleep(0.1)
+        deadline = time.monotonic() + 30
+        while "ready" not in (tmp_path / f"{name}.log").read_text() and time.monotonic() < deadline and p.alive:
+            time.sleep(0.1)
+        assert p.stop() == 0, (tmp_path / f"{name}.log").read_text()
+        text = (tmp_path / f"{name}.log").read_text()
+        assert "ready" in text
+        if name != "hexapod_sim":
+            assert "30 features" in text or "K = 6" in text

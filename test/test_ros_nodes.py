@@ -1,0 +1,141 @@
+"""Each node alone, fed by a test node over real DDS (private domain, see conftest.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+from hexapod_sim.model import TRIPOD_A, HexapodModel
+from hexapod_sim.sim_node import HexapodSimNode
+from pv_gait.features import FeatureDetector, feature_names
+from pv_gait.learners import HandCodedGait
+from pv_gait.ros import contract
+from pv_gait.ros.feature_detector_node import FeatureDetectorNode
+from pv_gait.ros.learner_node import LearnerNode
+from pv_gait.seeding import spawn_rngs
+from ros_harness import RosHarness
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+def params(**values) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+
+# -- hexapod_sim --------------------------------------------------------------------
+
+def test_simulator_executes_current_commands_vetoes_unstable_ones_and_ignores_stale_ones(ros):
+    joints, odom, stab = (ros.record(t) for t in (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY))
+    sim = ros.add(HexapodSimNode, parameter_overrides=params(seed=3, resend_timeout=0.1))
+    ros.spin_until(lambda: odom and stab and joints, what="step 0")
+    first = contract.parse_stability(stab[-1])
+    assert (first.step, first.vetoed, first.episode_start) == (0, False, True)
+    assert contract.parse_odometry(odom[-1]) == (0, 0.0)
+
+    reference = HexapodModel(spawn_rngs(3)["robot"])
+    expected = reference.step(TRIPOD_A)
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(0, TRIPOD_A))
+    ros.spin_until(lambda: any(contract.parse_odometry(m)[0] == 1 for m in odom), what="step 1")
+    step1 = [contract.parse_odometry(m) for m in odom if contract.parse_odometry(m)[0] == 1][0]
+    assert step1[1] == pytest.approx(expected.advance / 1000.0)
+    legs1 = contract.parse_joint_states([m for m in joints if contract.stamp_step(m.header.stamp) == 1][0])
+    assert np.array_equal(legs1.in_air, reference.in_air)
+    assert np.allclose(legs1.alpha, reference.positions / 25.0 * contract.ALPHA_LIMIT)
+
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(1, 63))  # lift all six legs
+    ros.spin_until(lambda: any(contract.parse_stability(m).step == 2 for m in stab), what="step 2")
+    report = [contract.parse_stability(m) for m in stab if contract.parse_stability(m).step == 2][0]
+    assert report.vetoed and not report.episode_start
+    legs2 = contract.parse_joint_states([m for m in joints if contract.stamp_step(m.header.stamp) == 2][0])
+    assert np.array_equal(legs2.alpha, legs1.alpha) and np.array_equal(legs2.in_air, legs1.in_air)  # not executed
+    assert [x for s, x in map(contract.parse_odometry, odom) if s == 2][0] == step1[1]
+
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(0, 0))  # stale
+    bad = contract.command_msg(2, 0)
+    bad.name = bad.name[:5]  # a leg missing
+    ros.publish(contract.LEG_COMMANDS, bad)
+    ros.spin_for(0.5)
+    assert sim.step == 2 and sim.executed == 2
+    assert sum(sim.monitor.rejected.values()) == 2
+    assert sim.resends > 0  # the quiet graph got step 2 again
+
+
+# -- feature_detector ---------------------------------------------------------------
+
+def test_feature_detector_publishes_the_features_of_each_step_and_repeats_them_on_resends(ros):
+    out = ros.record(contract.FEATURES)
+    node = ros.add(FeatureDetectorNode, parameter_overrides=params(seed=5, n_irrelevant=6))
+    positions = np.array([-20.0, 5.0, 25.0, 0.0, -3.0, 25.0])
+    in_air = np.array([False, False, True, False, False, True])
+    msg = contract.model_joint_states(7, positions, in_air)
+    ros.publish(contract.JOINT_STATES, msg)
+    ros.spin_until(lambda: len(out) >= 1, what="features")
+    step, values = contract.parse_features(out[0], feature_names(6))
+    expected = FeatureDetector(spawn_rngs(5)["features"], 6).detect(in_air, positions)
+    assert step == 7 and np.array_equal(values, expected)
+    ros.publish(contract.JOINT_STATES, msg)  # re-send of step 7
+    ros.spin_until(lambda: len(out) >= 2, what="repeated features")
+    assert np.array_equal(contract.parse_features(out[1], feature_names(6))[1], values)
+    broken = contract.model_joint_states(8, positions, in_air)
+    broken.position[0] = float("nan")
+    ros.publish(contract.JOINT_STATES, broken)
+    ros.spin_for(0.3)
+    assert len(out) == 2 and sum(node.monitor.rejected.values()) == 1
+
+
+# -- learner ---------------------------------------------------------------------------
+
+def feed_step(ros: RosHarness, step: int, features: np.ndarray, distance: float, vetoed: bool = False, start: bool = False) -> None:
+    ros.publish(contract.FEATURES, contract.features_msg(step, feature_names(0), features))
+    ros.publish(contract.ODOMETRY, contract.odometry_msg(step, distance))
+    ros.publish(contract.STABILITY, contract.stability_msg(step, vetoed, start))
+
+
+def test_learner_acts_learns_minus_50_for_a_veto_and_never_learns_a_step_twice(ros):
+    commands = ros.record(contract.LEG_COMMANDS)
+    node = ros.add(LearnerNode, parameter_overrides=params(seed=1))
+    f0 = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.full(6, -10.0))
+    feed_step(ros, 0, f0, 0.0, start=True)
+    ros.spin_until(lambda: len(commands) >= 1, what="command 0")
+    step, action = contract.parse_command(commands[0])
+    assert step == 0 and 0 <= action < 64 and node.learned == 0
+
+    feed_step(ros, 1, f0, 0.0, vetoed=True)
+    ros.spin_until(lambda: len(commands) >= 2, what="command 1")
+    assert node.learned == 1 and node.rewards == [-50.0]
+    feed_step(ros, 2, f0, 0.025)  # advanced 25 mm = 25 units
+    ros.spin_until(lambda: len(commands) >= 3, what="command 2")
+    assert node.rewards[-1] == pytest.approx(25.0)
+
+    feed_step(ros, 2, f0, 0.025)  # the robot published step 2 again
+    ros.spin_until(lambda: len(commands) >= 4, what="repeated command 2")
+    assert contract.parse_command(commands[3]) == contract.parse_command(commands[2])
+    assert node.learned == 2
+
+    wrong = contract.features_msg(3, feature_names(1), np.zeros(25, bool))  # layout of K = 1
+    ros.publish(contract.FEATURES, wrong)
+    ros.spin_for(0.3)
+    assert len(commands) == 4 and any("layout" in k for k in node.monitor.rejected)
+
+
+def test_learner_with_the_handcoded_rule_sends_its_commands(ros):
+    commands = ros.record(contract.LEG_COMMANDS)
+    ros.add(LearnerNode, parameter_overrides=params(algorithm="handcoded"))
+    f = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.array([-25.0, 25, -25, 25, -25, 25]))
+    feed_step(ros, 0, f, 0.0, start=True)
+    ros.spin_until(lambda: commands, what="command")
+    assert contract.parse_command(commands[0]) == (0, HandCodedGait().act(f)) == (0, TRIPOD_A)
+
+
+def test_invalid_parameter_values_are_refused(ros):
+    with pytest.raises(Exception, match="out of range|must be one of"):
+        ros.add(LearnerNode, parameter_overrides=params(mu=0))
+    with pytest.raises(Exception, match="must be one of"):
+        ros.add(HexapodSimNode, parameter_overrides=params(mode="fast"))
