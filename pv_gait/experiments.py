@@ -144,18 +144,11 @@ TITLES = {
 }
 
 
-def plot_experiment(name: str, runs: list[ArmRun], horizon: int, path: Path, window: int) -> None:
-    """One PNG in the style of the paper's plots: average reward per window vs steps."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def _plot_arms(ax, runs: list[ArmRun], labels: list[str], length: int, window: int) -> None:
     per = window // BIN
-    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
-    for label in dict.fromkeys(r.label for r in runs):
+    for label in labels:
         curves = np.stack([r.binned for r in runs if r.label == label])
-        usable = min(curves.shape[1], horizon // BIN)
+        usable = min(curves.shape[1], length // BIN)
         usable -= usable % per
         windows = curves[:, :usable].reshape(curves.shape[0], -1, per).mean(axis=2)
         mean, half = mean_ci95(windows)
@@ -165,11 +158,33 @@ def plot_experiment(name: str, runs: list[ArmRun], horizon: int, path: Path, win
             ax.fill_between(x, mean - half, mean + half, color=line.get_color(), alpha=0.2, linewidth=0)
     ax.axhline(OPTIMAL_AVERAGE, color="grey", linestyle="--", linewidth=0.8, label="optimum (25)")
     ax.set_xlabel("steps")
-    ax.set_ylabel(f"average reward per {window} steps")
-    ax.set_title(TITLES.get(name, name), fontsize=10)
     ax.set_ylim(-50, 30)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
+
+
+def plot_experiment(name: str, runs: list[ArmRun], horizon: int, path: Path, window: int) -> None:
+    """One PNG in the style of the paper's plots: average reward per window vs steps, mean and 95% CI.
+
+    Arms run longer than the horizon (Q-learning x10) get a panel of their own.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(dict.fromkeys(r.label for r in runs))
+    long_labels = [lb for lb in labels if next(r for r in runs if r.label == lb).steps > horizon]
+    short_labels = [lb for lb in labels if lb not in long_labels]
+    panels = 2 if long_labels else 1
+    fig, axes = plt.subplots(1, panels, figsize=(7 * panels, 4.2), dpi=110, squeeze=False)
+    _plot_arms(axes[0, 0], runs, short_labels, horizon, window)
+    axes[0, 0].set_ylabel(f"average reward per {window} steps")
+    axes[0, 0].set_title(TITLES.get(name, name), fontsize=10)
+    if long_labels:
+        length = max(r.steps for r in runs)
+        _plot_arms(axes[0, 1], runs, long_labels, length, max(window, (length // 50) // BIN * BIN))
+        axes[0, 1].set_title(f"Q-learning over {length // horizon}x the horizon", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

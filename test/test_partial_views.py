@@ -12,7 +12,6 @@ from pv_gait.learners.partial_views import (
     interval_similarity,
 )
 
-_Q, _E, _I, _C, _SCORE = range(5)
 
 
 def learner(n_features: int = 4, n_actions: int = 3, seed: int = 0, **cfg) -> PartialViewLearner:
@@ -27,7 +26,8 @@ def feats(*active: int, n: int = 4) -> np.ndarray:
 
 def set_stat(pv: PartialViewLearner, view: int, action: int, q: float, e: float, i: int) -> None:
     c = pv._c_table[i]
-    pv.stats[view, action] = (q, e, i, c, c / (1 + e))
+    pv.stats[view, action] = (q, e, i, c, q - 2 * e, q + 2 * e)
+    pv.score[view, action] = c / (1 + e)
 
 
 # -- confidence function --------------------------------------------------------
@@ -158,13 +158,13 @@ def test_redundancy_is_zero_for_barely_tried_views_and_high_when_a_view_copies_i
     set_stat(pv, 0, 0, q=10.0, e=1.0, i=10)
     set_stat(pv, 0, 1, q=10.0, e=1.0, i=10)
     set_stat(pv, v, 0, q=10.0, e=1.0, i=3)
-    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    pv._refresh_similarity(np.array([v]), slice(None))
     assert pv.redundancy(np.array([v]))[0] == 0.0  # low confidence: not judged
     set_stat(pv, v, 0, q=10.0, e=1.0, i=10)
-    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    pv._refresh_similarity(np.array([v]), slice(None))
     assert pv.redundancy(np.array([v]))[0] == pytest.approx(1.0)
     set_stat(pv, v, 1, q=30.0, e=1.0, i=10)  # predicts something else for action 1
-    pv.similarity[v] = pv._component_similarity(np.array([v]), slice(None))[0]
+    pv._refresh_similarity(np.array([v]), slice(None))
     assert pv.redundancy(np.array([v]))[0] == 0.0
 
 

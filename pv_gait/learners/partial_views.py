@@ -23,6 +23,7 @@ docs/algorithm.md; the comments marked "choice" point at them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ import numpy as np
 from pv_gait.learners.base import argmax_random_tie, check_action, check_features
 
 # Fields of PartialViewLearner.stats[v, a].
-_Q, _E, _I, _C, _SCORE = range(5)
+_Q, _E, _I, _C, _LO, _HI = range(6)
 
 
 @dataclass(frozen=True)
@@ -82,11 +83,12 @@ def confidence_table(beta: float, eta: int) -> np.ndarray:
 
 
 def interval_similarity(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
-    """|I1 & I2| / max(|I1|, |I2|), elementwise; 1 for two equal points, 0 for different ones."""
+    """|I1 & I2| / max(|I1|, |I2|), elementwise; 1 for two equal points, 0 for different
+    ones, 0 against the empty interval [+inf, -inf]."""
     overlap = np.maximum(0.0, np.minimum(hi1, hi2) - np.maximum(lo1, lo2))
     width = np.maximum(hi1 - lo1, hi2 - lo2)
-    points_equal = ((lo1 == lo2) & (hi1 == hi2)).astype(float)
-    return np.divide(overlap, width, out=points_equal, where=width > 0)
+    # width 0: both are points (overlap 0), similar only if they coincide
+    return np.divide(overlap, width, out=(lo1 == lo2).astype(float), where=width > 0)
 
 
 class PartialViewLearner:
@@ -121,14 +123,21 @@ class PartialViewLearner:
         self.in_use[:n_features] = True
         self.parents = np.full((capacity, 2), -1, dtype=np.int64)  # components v1, v2 of v = v1 (+) v2
         self.creation_error = np.full(capacity, np.inf)  # order-1 views: never removed
-        # q, e, i per (view, action), with two derived values kept in step so the
-        # hot path reads one record per (view, action): c = table[i] and the
-        # winner score rho * c. One (mu, actions, 5) array; q, e, i, c, score
-        # below are views of it.
-        self.stats = np.zeros((capacity, n_actions, 5))
+        # q, e, i per (view, action), with derived values kept in step so the hot
+        # path reads one record per (view, action): c = table[i] and the interval
+        # I = [lo, hi] = [q - 2e, q + 2e]. One (mu, actions, 6) array; q, e, i, c
+        # below are views of it. The winner score rho * c = c / (1 + e) is kept
+        # contiguous in its own array because every winner search scans it.
+        # One extra record after the last slot stands for a missing component
+        # (parent index -1): its empty interval [+inf, -inf] has similarity 0 to any.
+        self._records = np.zeros((capacity + 1, n_actions, 6))
+        self._records[capacity, :, _LO], self._records[capacity, :, _HI] = np.inf, -np.inf
+        self.stats = self._records[:capacity]
+        self.score = np.zeros((capacity, n_actions))
         self.q_min, self.q_max = np.inf, -np.inf
-        # For generated views: the larger similarity of I_v(a) to its components'.
-        self.similarity = np.zeros((capacity, n_actions))
+        # For generated views: the larger similarity of I_v(a) to its components'
+        # where c_v(a) >= beta, +inf elsewhere (what redundancy takes the minimum of).
+        self._judged = np.full((capacity, n_actions), np.inf)
         self._mask_f = self.masks.astype(np.float32)
         self._keys: dict[bytes, int] = {self._key(self.masks[s]): s for s in range(n_features)}
         self._n_views = n_features
@@ -158,11 +167,6 @@ class PartialViewLearner:
     def c(self) -> np.ndarray:
         """Confidences c[v, a] = min(beta, f(i[v, a]))."""
         return self.stats[..., _C]
-
-    @property
-    def score(self) -> np.ndarray:
-        """Winner scores rho * c = c / (1 + e)."""
-        return self.stats[..., _SCORE]
 
     @property
     def capacity(self) -> int:
@@ -202,13 +206,13 @@ class PartialViewLearner:
 
     def winners(self, views: np.ndarray) -> np.ndarray:
         """Winner(V, a) for every action a: the view of V maximising rho * c (first on ties)."""
-        return views[self.stats[views, :, _SCORE].argmax(axis=0)]
+        return views[self.score[views].argmax(axis=0)]
 
     # -- Algorithm 2: action selection ---------------------------------------
     def act(self, features: np.ndarray) -> int:
         """Pick the action with the highest confidence-blended guess."""
         features = check_features(features, self.n_features)
-        won = self.stats[self.winners(self.observed(features)), self._actions]  # (actions, 5)
+        won = self.stats[self.winners(self.observed(features)), self._actions]  # (actions, 6)
         q, e, c = won[:, _Q], won[:, _E], won[:, _C]
         u = self.rng.random((2, self.n_actions))
         guess = q + (4.0 * u[0] - 2.0) * e  # q + random(-2e, 2e)
@@ -223,17 +227,17 @@ class PartialViewLearner:
         features = check_features(features, self.n_features)
         next_features = check_features(next_features, self.n_features)
         a = check_action(action, self.n_actions)
-        if not np.isfinite(reward):
+        if not math.isfinite(reward):
             raise ValueError(f"reward must be finite, got {reward!r}")
         v_ant = self.observed(features)
         v_new = self.observed(next_features)
 
         # Target q = r + gamma * max_a' q_Winner(V, a')(a'), winners before the update.
         q_target = float(reward) + self.config.gamma * float(self.stats[self.winners(v_new), self._actions, _Q].max())
-        before = self.stats[v_ant, a]  # (|V_ant|, 5), a copy
+        before = self.stats[v_ant, a]  # (|V_ant|, 6), a copy
         # Choice: the error that drives view management is the winner's, measured
         # before the statistics move towards the target.
-        error = abs(before[before[:, _SCORE].argmax(), _Q] - q_target)
+        error = abs(before[self.score[v_ant, a].argmax(), _Q] - q_target)
 
         self._update_statistics(v_ant, a, q_target, before)
         self.steps += 1
@@ -257,33 +261,36 @@ class PartialViewLearner:
         i = np.where(inside, np.where(c < cfg.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
         after[:, _I] = i
         after[:, _C] = self._c_table[i.astype(np.int64)]
-        after[:, _SCORE] = after[:, _C] / (1.0 + after[:, _E])
+        after[:, _LO] = after[:, _Q] - 2.0 * after[:, _E]
+        after[:, _HI] = after[:, _Q] + 2.0 * after[:, _E]
         self.stats[v_ant, a] = after
+        self.score[v_ant, a] = after[:, _C] / (1.0 + after[:, _E])
 
     # -- Algorithm 4: partial view management ---------------------------------
-    def _component_similarity(self, slots: np.ndarray, cols: "int | slice") -> np.ndarray:
+    def _component_similarity(self, slots: "np.ndarray | slice", cols: "int | slice") -> np.ndarray:
         """max(similarity(I_v(a), I_v1(a)), similarity(I_v(a), I_v2(a))) for v in slots, a in cols.
 
-        A component that was removed counts as similarity 0.
+        A component that was removed (or a free slot's missing one) counts as
+        similarity 0.
         """
-        own = self.stats[slots, cols]  # (n, 5) or (n, actions, 5)
-        comp = self.stats[self.parents[slots], cols]  # (n, 2, ...); parent -1 masked below
-        q, e = own[..., _Q][:, None], own[..., _E][:, None]
-        pq, pe = comp[..., _Q], comp[..., _E]
-        sim = interval_similarity(q - 2 * e, q + 2 * e, pq - 2 * pe, pq + 2 * pe)
-        present = (self.parents[slots] >= 0).reshape(sim.shape[:2] + (1,) * (sim.ndim - 2))
-        return np.where(present, sim, 0.0).max(axis=1)
+        own = self.stats[slots, cols][:, None]  # (n, 1, [actions,] 6)
+        comp = self._records[self.parents[slots], cols]  # (n, 2, [actions,] 6); -1: the empty record
+        return interval_similarity(own[..., _LO], own[..., _HI], comp[..., _LO], comp[..., _HI]).max(axis=1)
 
-    def redundancy(self, slots: np.ndarray) -> np.ndarray:
+    def redundancy(self, slots: "np.ndarray | slice") -> np.ndarray:
         """redundancy(v) = min over actions a of the similarity of I_v(a) to its components'.
 
         Choice: the minimum runs over the actions on which v's confidence has
         reached beta; a view with no such action (barely tried) has
         redundancy 0, so it is not removed.
         """
-        confident = self.stats[slots, :, _C] >= self.config.beta
-        mins = np.where(confident, self.similarity[slots], np.inf).min(axis=1, initial=np.inf)
-        return np.where(confident.any(axis=1), mins, 0.0)
+        mins = self._judged[slots].min(axis=1)
+        return np.where(np.isinf(mins), 0.0, mins)
+
+    def _refresh_similarity(self, slots: "np.ndarray | slice", cols: "int | slice") -> None:
+        """Recompute similarity (and what redundancy reads) of ``slots`` x ``cols``."""
+        sim = self._component_similarity(slots, cols)
+        self._judged[slots, cols] = np.where(self.stats[slots, cols, _C] >= self.config.beta, sim, np.inf)
 
     def _manage_views(
         self, v_ant: np.ndarray, a: int, q_target: float, error: float, q_old: np.ndarray, c_old: np.ndarray
@@ -291,18 +298,14 @@ class PartialViewLearner:
         cfg = self.config
         n1 = self.n_features
         # (Partial view elimination) generated views too similar to their components.
-        # Only column a of views in V_ant changed, so only generated views that are
-        # in V_ant or have a component there can have changed redundancy.
+        # Only column a changed at this step, so refreshing column a of every
+        # generated slot keeps `similarity` exact.
         if self._n_views > n1:
-            touched = np.zeros(self.capacity + 1, dtype=bool)  # last entry: parent -1
-            touched[v_ant] = True
-            parents = self.parents[n1:]
-            affected = np.flatnonzero(
-                self.in_use[n1:] & (touched[n1:-1] | touched[parents[:, 0]] | touched[parents[:, 1]])
-            ) + n1
-            if affected.size:
-                self.similarity[affected, a] = self._component_similarity(affected, a)
-                self._remove(affected[self.redundancy(affected) > cfg.lam])
+            generated = slice(n1, None)
+            self._refresh_similarity(generated, a)
+            redundant = np.flatnonzero(self.in_use[generated] & (self.redundancy(generated) > cfg.lam)) + n1
+            if redundant.size:
+                self._remove(redundant)
 
         if error <= cfg.delta:
             return
@@ -338,7 +341,8 @@ class PartialViewLearner:
         self.parents[slot] = (v1, v2)
         self.creation_error[slot] = error
         self.stats[slot] = 0.0
-        self.similarity[slot] = self._component_similarity(np.array([slot]), slice(None))[0]
+        self.score[slot] = 0.0
+        self._refresh_similarity(np.array([slot]), slice(None))
         self._keys[key] = slot
         self._n_views += 1
         self._structure += 1
@@ -359,7 +363,7 @@ class PartialViewLearner:
             orphans = np.flatnonzero((self.parents == slot).any(axis=1))
             self.parents[self.parents == slot] = -1
             if orphans.size:
-                self.similarity[orphans] = self._component_similarity(orphans, slice(None))
+                self._refresh_similarity(orphans, slice(None))
             self.creation_error[slot] = np.inf
             self._n_views -= 1
             self._structure += 1
