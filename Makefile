@@ -13,14 +13,15 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $(STAMP)
 
+# The real node graph: three node processes on a local ROS domain, 20,000 steps.
 demo: $(STAMP)
-	$(BIN)/pv-gait demo
+	$(BIN)/pv-gait bringup --steps 20000
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
 
 experiment: $(STAMP)
-	$(BIN)/pv-gait experiment all --out results
+	$(BIN)/pv-gait experiment all --out docs/results
 
 bench: $(STAMP)
 	$(BIN)/pv-gait bench

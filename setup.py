@@ -30,7 +30,8 @@ setup(
         "PyYAML>=6",  # parameter files in config/
     ],
     extras_require={
-        "test": ["pytest>=7", "hypothesis>=6"],
+        # colcon: the test suite builds the package the way a ROS workspace does.
+        "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3"],
     },
     entry_points={
         "console_scripts": [

@@ -27,7 +27,7 @@ from rclpy.node import Node
 
 from hexapod_sim.model import HexapodModel
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 from pv_gait.seeding import spawn_rngs
 from pv_gait.task import UNITS_PER_METRE
 
@@ -55,12 +55,11 @@ class HexapodSimNode(Node):
         self.monitor = InputMonitor(self)
         self._pending: "int | None" = None  # realtime: latest command for the current step
 
-        qos = contract.TOPIC_QOS
-        self.pub_joints = self.create_publisher(contract.TOPIC_TYPES[contract.JOINT_STATES], contract.JOINT_STATES, qos[contract.JOINT_STATES])
-        self.pub_odom = self.create_publisher(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY, qos[contract.ODOMETRY])
-        self.pub_stability = self.create_publisher(contract.TOPIC_TYPES[contract.STABILITY], contract.STABILITY, qos[contract.STABILITY])
-        self.pub_clock = self.create_publisher(contract.TOPIC_TYPES[contract.CLOCK], contract.CLOCK, qos[contract.CLOCK])
-        self.create_subscription(contract.TOPIC_TYPES[contract.LEG_COMMANDS], contract.LEG_COMMANDS, self.on_command, qos[contract.LEG_COMMANDS])
+        self.pub_joints = publisher(self, contract.JOINT_STATES)
+        self.pub_odom = publisher(self, contract.ODOMETRY)
+        self.pub_stability = publisher(self, contract.STABILITY)
+        self.pub_clock = publisher(self, contract.CLOCK)
+        subscription(self, contract.LEG_COMMANDS, self.on_command)
         self._last_publish = time.monotonic()
         if self.mode == "lockstep":
             self._timeout = timeout

@@ -21,6 +21,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -105,6 +106,38 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
     return argv
 
 
+def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
+                    env: dict[str, str], log_dir: Path) -> list[NodeProcess]:
+    """The three node processes of one run (not started)."""
+    overrides = {
+        "hexapod_sim": {"seed": seed, "max_steps": steps, "mode": mode},
+        "feature_detector": {"seed": seed},
+        "learner": {"seed": seed, "algorithm": algorithm},
+    }
+    return [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
+            for name in NODE_MODULES]
+
+
+def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", step0_seen: "Callable[[], bool]",
+                timeout: float = 30.0) -> None:
+    """Start the robot side and the feature detector, wait until this process's
+    subscribers receive step 0 (the robot re-publishes it while nobody answers),
+    then start the learner. In lockstep nothing advances without the learner,
+    so no watcher or recorder of this process misses a step."""
+    by_name = {p.name: p for p in processes}
+    for name in ("hexapod_sim", "feature_detector"):
+        by_name[name].start()
+    deadline = time.monotonic() + timeout
+    while not step0_seen():
+        spin_once()
+        dead = [p.name for p in processes if p.proc is not None and not p.alive]
+        if dead:
+            raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {by_name['hexapod_sim'].log_path.parent}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"step 0 of the robot was not received within {timeout} s (DDS discovery failed?)")
+    by_name["learner"].start()
+
+
 @dataclass
 class RunLog:
     """Per-step reports and commands as the watcher saw them; rewards computed once per step."""
@@ -148,7 +181,7 @@ class RunLog:
 
 
 def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, env: dict[str, str]) -> RunLog:
-    """Subscribe to the graph and follow it until ``steps`` steps are done (or a node dies)."""
+    """Subscribe to the graph, start it, and follow it until ``steps`` steps are done (or a node dies)."""
     os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -156,11 +189,11 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     from tqdm import tqdm
 
     from pv_gait.ros import contract
+    from pv_gait.ros.node_support import subscription
 
     log = RunLog()
     rclpy.init(args=None)
     node = Node("pv_gait_bringup")
-    qos, types = contract.TOPIC_QOS, contract.TOPIC_TYPES
 
     def on_odom(msg) -> None:
         try:
@@ -183,14 +216,15 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
             return
         log.actions[step] = action
 
-    node.create_subscription(types[contract.ODOMETRY], contract.ODOMETRY, on_odom, qos[contract.ODOMETRY])
-    node.create_subscription(types[contract.STABILITY], contract.STABILITY, on_stability, qos[contract.STABILITY])
-    node.create_subscription(types[contract.LEG_COMMANDS], contract.LEG_COMMANDS, on_command, qos[contract.LEG_COMMANDS])
+    subscription(node, contract.ODOMETRY, on_odom)
+    subscription(node, contract.STABILITY, on_stability)
+    subscription(node, contract.LEG_COMMANDS, on_command)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     bar = tqdm(total=steps, unit="step", disable=args.quiet)
     last_change, last_seen = time.monotonic(), -1
     try:
+        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05), lambda: 0 in log.odometry and 0 in log.vetoed)
         while log.last_step < steps:
             executor.spin_once(timeout_sec=0.05)
             done = log.last_step
@@ -242,20 +276,11 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     env = ros_environment(args.domain_id)
     log_dir = Path(args.log_dir or Path(".ros") / "bringup" / time.strftime("%Y%m%d-%H%M%S"))
     log_dir.mkdir(parents=True, exist_ok=True)
-    overrides = {
-        "hexapod_sim": {"seed": seed, "max_steps": args.steps, "mode": args.mode},
-        "feature_detector": {"seed": seed},
-        "learner": {"seed": seed, "algorithm": algorithm},
-    }
-    processes = [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
-                 for name in NODE_MODULES]
+    processes = graph_processes(params_file, seed, algorithm, args.steps, args.mode, env, log_dir)
     print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, "
           f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
     status = 0
     try:
-        # Downstream first, so the first observation finds its subscribers.
-        for proc in reversed(processes):
-            proc.start()
         log = watch(args, processes, args.steps, env)
     except RuntimeError as exc:
         print(f"pv-gait bringup: error: {exc}", file=sys.stderr)

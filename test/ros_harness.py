@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -14,12 +15,29 @@ from rclpy.node import Node
 from pv_gait.ros import contract
 
 
+_CONTEXT: "Context | None" = None
+
+
+def shared_context() -> Context:
+    """One rclpy context (one DDS participant) for the whole test session.
+
+    Creating and destroying a participant per test made later participants of
+    this process occasionally never match the node processes (seen 2 runs in
+    4); one long-lived participant avoids that.
+    """
+    global _CONTEXT
+    if _CONTEXT is None:
+        _CONTEXT = Context()
+        rclpy.init(context=_CONTEXT)
+        atexit.register(rclpy.try_shutdown, context=_CONTEXT)
+    return _CONTEXT
+
+
 class RosHarness:
     """Nodes under test and a probe node spun by one executor in this process (real DDS traffic)."""
 
     def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context)
+        self.context = shared_context()
         self.executor = SingleThreadedExecutor(context=self.context)
         self.probe = Node("test_probe", context=self.context)
         self.executor.add_node(self.probe)
@@ -64,4 +82,3 @@ class RosHarness:
             self.executor.remove_node(node)
             node.destroy_node()
         self.executor.shutdown()
-        rclpy.try_shutdown(context=self.context)

@@ -16,7 +16,7 @@ def final_average(algorithm: str) -> float:
 
 def test_pv_beats_q_learning_and_a_fixed_threshold_on_a_short_horizon():
     pv, q = final_average("pv"), final_average("qlearning")
-    # Measured with these seeds: PV about 10.0, Q-learning about -0.6, random
+    # Measured with these seeds: PV about 12.0, Q-learning about 1.2, random
     # commands about -25. A learner that stopped learning or a broken update
     # stays near the random level.
     assert pv > 5.0

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pv_gait.bringup import NodeProcess, RunLog, node_command, ros_environment
+from pv_gait.bringup import NodeProcess, RunLog, node_command, ros_environment, start_graph
 from pv_gait.params import config_dir
 from pv_gait.ros import contract
 from pv_gait.runner import run
@@ -46,6 +46,13 @@ class Graph:
         self.procs[name] = proc
         return proc
 
+    def start_graph(self, **overrides: dict) -> None:
+        """Robot and detector, then (once this process receives step 0) the learner: no step is missed."""
+        procs = [NodeProcess(n, node_command(n, config_dir() / "paper.yaml", overrides.get(n, {})), self.env,
+                             self.tmp / f"{n}.log") for n in ("hexapod_sim", "feature_detector", "learner")]
+        self.procs.update({p.name: p for p in procs})
+        start_graph(procs, lambda: self.ros.executor.spin_once(timeout_sec=0.05), lambda: 0 in self.log.odometry)
+
     def wait_steps(self, steps: int, timeout: float) -> None:
         def done() -> bool:
             dead = [n for n, p in self.procs.items() if not p.alive and p.proc.returncode not in (0, None)]
@@ -68,9 +75,8 @@ def graph(tmp_path):
 
 def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(graph):
     steps, seed = 600, 4  # three posture resets, two irrelevant features
-    graph.start("learner", seed=seed, n_irrelevant=2)
-    graph.start("feature_detector", seed=seed, n_irrelevant=2)
-    graph.start("hexapod_sim", seed=seed, max_steps=steps)
+    graph.start_graph(learner={"seed": seed, "n_irrelevant": 2}, feature_detector={"seed": seed, "n_irrelevant": 2},
+                      hexapod_sim={"seed": seed, "max_steps": steps})
     graph.wait_steps(steps, timeout=120)
     ros_rewards = graph.log.rewards()
     in_process = run("pv", seed, steps, TaskConfig(n_irrelevant=2)).rewards
@@ -81,8 +87,7 @@ def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(grap
 
 def test_three_processes_learn_through_ros(graph):
     steps = 4000
-    for name in ("learner", "feature_detector", "hexapod_sim"):
-        graph.start(name, seed=2, **({"max_steps": steps} if name == "hexapod_sim" else {}))
+    graph.start_graph(learner={"seed": 2}, feature_detector={"seed": 2}, hexapod_sim={"seed": 2, "max_steps": steps})
     graph.wait_steps(steps, timeout=240)
     rewards = graph.log.rewards()
     rng = np.random.default_rng(0)
@@ -106,6 +111,7 @@ class _RandomPolicy:
 def test_late_and_restarted_learner_resynchronise_and_no_step_is_counted_twice(graph):
     graph.start("feature_detector")
     sim = graph.start("hexapod_sim", resend_timeout=0.2)
+    graph.ros.spin_until(lambda: 0 in graph.log.odometry, 30, "step 0")
     graph.ros.spin_for(2.0)  # nobody answers: the simulator keeps re-publishing step 0
     assert graph.log.last_step == 0
     learner = graph.start("learner")  # late
@@ -116,8 +122,10 @@ def test_late_and_restarted_learner_resynchronise_and_no_step_is_counted_twice(g
     stalled_at = graph.log.last_step
     graph.ros.spin_for(1.0)
     assert graph.log.last_step == stalled_at  # lockstep: nothing executes without a learner
-    graph.start("learner")
+    learner = graph.start("learner")
     graph.wait_steps(stalled_at + 300, timeout=60)
+    learner.stop()  # the robot stops advancing; let the last messages land
+    graph.ros.spin_for(1.0)
     sim.stop()
     report = (graph.tmp / "hexapod_sim.log").read_text()
     executed = int(report.split("stopped at step ")[1].split(":")[1].split()[0])

@@ -17,7 +17,7 @@ from rclpy.node import Node
 
 from pv_gait.features import FeatureDetector
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 from pv_gait.seeding import spawn_rngs
 
 
@@ -33,9 +33,8 @@ class FeatureDetectorNode(Node):
         self.monitor = InputMonitor(self)
         self.last_step = -1
         self._last_msg = None
-        self.pub = self.create_publisher(contract.TOPIC_TYPES[contract.FEATURES], contract.FEATURES, contract.TOPIC_QOS[contract.FEATURES])
-        self.create_subscription(contract.TOPIC_TYPES[contract.JOINT_STATES], contract.JOINT_STATES, self.on_joint_states,
-                                 contract.TOPIC_QOS[contract.JOINT_STATES])
+        self.pub = publisher(self, contract.FEATURES)
+        subscription(self, contract.JOINT_STATES, self.on_joint_states)
         self.get_logger().info(f"feature_detector ready: {self.detector.n_features} features (K = {k})")
 
     def on_joint_states(self, msg) -> None:

@@ -27,7 +27,7 @@ from hexapod_sim.model import N_ACTIONS
 from pv_gait.features import feature_names
 from pv_gait.params import params_from_dict, parameter_specs
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, run_node
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 from pv_gait.runner import make_learner
 from pv_gait.seeding import spawn_rngs
 from pv_gait.task import reward_from_odometry
@@ -79,11 +79,10 @@ class LearnerNode(Node):
         self.learned = 0
         self.rewards: list[float] = []
 
-        qos, types = contract.TOPIC_QOS, contract.TOPIC_TYPES
-        self.pub = self.create_publisher(types[contract.LEG_COMMANDS], contract.LEG_COMMANDS, qos[contract.LEG_COMMANDS])
-        self.create_subscription(types[contract.FEATURES], contract.FEATURES, self.on_features, qos[contract.FEATURES])
-        self.create_subscription(types[contract.ODOMETRY], contract.ODOMETRY, self.on_odometry, qos[contract.ODOMETRY])
-        self.create_subscription(types[contract.STABILITY], contract.STABILITY, self.on_stability, qos[contract.STABILITY])
+        self.pub = publisher(self, contract.LEG_COMMANDS)
+        subscription(self, contract.FEATURES, self.on_features)
+        subscription(self, contract.ODOMETRY, self.on_odometry)
+        subscription(self, contract.STABILITY, self.on_stability)
         self.get_logger().info(f"learner ready: {self.algorithm}, {len(self.names)} features, {N_ACTIONS} actions")
 
     # -- message handlers: parse, validate, store ----------------------------------

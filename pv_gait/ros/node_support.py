@@ -18,12 +18,22 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from pv_gait.ros import contract
 
 N = TypeVar("N", bound=Node)
+
+
+def publisher(node: Node, topic: str):
+    """A publisher of a contract topic, with the contract's type and QoS."""
+    return node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
+
+
+def subscription(node: Node, topic: str, callback: Callable[[Any], None]):
+    """A subscription to a contract topic, with the contract's type and QoS."""
+    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.TOPIC_QOS[topic])
 
 
 def declare(node: Node, name: str, default: Any, description: str,
@@ -58,7 +68,7 @@ class InputMonitor:
         self.node = node
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
-        self._pub = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self._pub = publisher(node, contract.DIAGNOSTICS)
         self._period = period_s
         self._last_report = 0.0
 
@@ -91,18 +101,45 @@ class InputMonitor:
         self._pub.publish(msg)
 
 
+def make_executor(context=None) -> Executor:
+    """The executor of the pv_gait nodes: rclpy's SingleThreadedExecutor.
+
+    (rclpy.experimental.EventsExecutor of these Jazzy wheels was tried: the
+    lockstep graph made no progress and the nodes ignored SIGINT, so it is
+    not used.)
+    """
+    return SingleThreadedExecutor(context=context)
+
+
+def node_help(factory: Callable[..., Node]) -> str:
+    """Usage text of a node executable: its module docstring and how to pass parameters."""
+    doc = (sys.modules[factory.__module__].__doc__ or "").strip()
+    name = factory.__module__.rsplit(".", 1)[-1].removesuffix("_node")
+    name = "hexapod_sim" if name == "sim" else name
+    return (f"usage: {name} [--ros-args [--params-file FILE] [-p NAME:=VALUE ...]]\n\n{doc}\n\n"
+            "Parameters (names, ranges, defaults): docs/interfaces.md, or the parameter descriptors of the\n"
+            "running node. Parameter files for the paper's experiments: config/paper.yaml, config/irrelevant_features.yaml.")
+
+
 def run_node(factory: Callable[[], N], args: "list[str] | None" = None, on_exit: "Callable[[N], str] | None" = None) -> int:
     """init, build the node, spin until Ctrl-C / SIGTERM / shutdown, clean up. Returns an exit status.
 
     ``on_exit(node)`` returns a closing line, printed to stderr (the context
     may already be shut down by the signal, so the ROS logger is not used).
     """
+    argv = sys.argv[1:] if args is None else list(args)
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    if "-h" in own or "--help" in own:
+        print(node_help(factory))
+        return 0
     rclpy.init(args=args)
     node: "N | None" = None
+    executor = make_executor()
     status = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException, ValueError) as exc:
@@ -112,6 +149,8 @@ def run_node(factory: Callable[[], N], args: "list[str] | None" = None, on_exit:
         if node is not None:
             if on_exit is not None:
                 print(f"[{node.get_name()}] {on_exit(node)}", file=sys.stderr, flush=True)
+            executor.remove_node(node)
             node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown()
     return status
