@@ -39,6 +39,7 @@ setup(
             "hexapod_sim = hexapod_sim.sim_node:main",
             "feature_detector = pv_gait.ros.feature_detector_node:main",
             "learner = pv_gait.ros.learner_node:main",
+            "recorder = pv_gait.ros.recorder_node:main",
         ],
     },
 )

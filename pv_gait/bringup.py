@@ -34,6 +34,7 @@ NODE_MODULES = {
     "hexapod_sim": "hexapod_sim.sim_node",
     "feature_detector": "pv_gait.ros.feature_detector_node",
     "learner": "pv_gait.ros.learner_node",
+    "recorder": "pv_gait.ros.recorder_node",
 }
 
 
@@ -107,26 +108,36 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 
 
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
-                    env: dict[str, str], log_dir: Path) -> list[NodeProcess]:
-    """The three node processes of one run (not started)."""
-    overrides = {
+                    env: dict[str, str], log_dir: Path, record: "Path | None" = None) -> list[NodeProcess]:
+    """The node processes of one run (not started): the three nodes, and the recorder if ``record``."""
+    overrides: dict[str, dict[str, object]] = {
         "hexapod_sim": {"seed": seed, "max_steps": steps, "mode": mode},
         "feature_detector": {"seed": seed},
         "learner": {"seed": seed, "algorithm": algorithm},
     }
+    if record is not None:
+        overrides["recorder"] = {"output": str(record)}
     return [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
-            for name in NODE_MODULES]
+            for name in NODE_MODULES if name in overrides]
+
+
+def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
+    """Stop the learner first (nothing advances any more), the recorder last (it sees everything)."""
+    order = {"learner": 0, "hexapod_sim": 1, "feature_detector": 2, "recorder": 3}
+    return {p.name: p.stop() for p in sorted(processes, key=lambda p: order.get(p.name, 1))}
 
 
 def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", step0_seen: "Callable[[], bool]",
                 timeout: float = 30.0) -> None:
-    """Start the robot side and the feature detector, wait until this process's
-    subscribers receive step 0 (the robot re-publishes it while nobody answers),
-    then start the learner. In lockstep nothing advances without the learner,
-    so no watcher or recorder of this process misses a step."""
+    """Start the recorder (if any), the robot side and the feature detector, wait
+    until ``step0_seen()`` (this process received step 0, which the robot
+    re-publishes while nobody answers, and the recorder reported that it is
+    recording), then start the learner. In lockstep nothing advances without
+    the learner, so neither the watcher nor the recorder misses a step."""
     by_name = {p.name: p for p in processes}
-    for name in ("hexapod_sim", "feature_detector"):
-        by_name[name].start()
+    for name in ("recorder", "hexapod_sim", "feature_detector"):
+        if name in by_name:
+            by_name[name].start()
     deadline = time.monotonic() + timeout
     while not step0_seen():
         spin_once()
@@ -146,6 +157,7 @@ class RunLog:
     vetoed: dict[int, bool] = field(default_factory=dict)
     actions: dict[int, int] = field(default_factory=dict)
     reward_by_step: dict[int, float] = field(default_factory=dict)
+    recording: bool = False
 
     def add_odometry(self, step: int, x: float) -> None:
         self.odometry[step] = x
@@ -190,6 +202,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
 
     from pv_gait.ros import contract
     from pv_gait.ros.node_support import subscription
+    from pv_gait.ros.recorder_node import RECORDER_STATUS
 
     log = RunLog()
     rclpy.init(args=None)
@@ -209,6 +222,10 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
             return
         log.add_stability(report.step, report.vetoed)
 
+    def on_diagnostics(msg) -> None:
+        if any(status.name == RECORDER_STATUS for status in msg.status):
+            log.recording = True
+
     def on_command(msg) -> None:
         try:
             step, action = contract.parse_command(msg)
@@ -219,12 +236,15 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     subscription(node, contract.ODOMETRY, on_odom)
     subscription(node, contract.STABILITY, on_stability)
     subscription(node, contract.LEG_COMMANDS, on_command)
+    subscription(node, contract.DIAGNOSTICS, on_diagnostics)
+    recording = any(p.name == "recorder" for p in processes)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     bar = tqdm(total=steps, unit="step", disable=args.quiet)
     last_change, last_seen = time.monotonic(), -1
     try:
-        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05), lambda: 0 in log.odometry and 0 in log.vetoed)
+        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05),
+                    lambda: 0 in log.odometry and 0 in log.vetoed and (log.recording or not recording))
         while log.last_step < steps:
             executor.spin_once(timeout_sec=0.05)
             done = log.last_step
@@ -275,8 +295,12 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     seed = params.seed if args.seed is None else args.seed
     env = ros_environment(args.domain_id)
     log_dir = Path(args.log_dir or Path(".ros") / "bringup" / time.strftime("%Y%m%d-%H%M%S"))
+    if not args.no_record and Path(args.runs_dir).exists() and not Path(args.runs_dir).is_dir():
+        raise ValueError(f"--runs-dir {args.runs_dir} is not a directory")
     log_dir.mkdir(parents=True, exist_ok=True)
-    processes = graph_processes(params_file, seed, algorithm, args.steps, args.mode, env, log_dir)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    bag = None if args.no_record else Path(args.runs_dir) / stamp
+    processes = graph_processes(params_file, seed, algorithm, args.steps, args.mode, env, log_dir, bag)
     print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, "
           f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
     status = 0
@@ -286,12 +310,15 @@ def cmd_bringup(args: argparse.Namespace) -> int:
         print(f"pv-gait bringup: error: {exc}", file=sys.stderr)
         log, status = None, 1
     finally:
-        codes = {p.name: p.stop() for p in processes}
+        codes = stop_graph(processes)
     bad = {name: code for name, code in codes.items() if code not in (0, None, -signal.SIGINT)}
     if log is not None:
         for line in summarise(log, args.window):
             print(line)
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    if bag is not None:
+        state = "finalised" if (bag / "metadata.yaml").exists() else "NOT finalised (pv-gait bag recover)"
+        print(f"bag: {bag} ({state})")
     if bad:
         status = status or 1
     return status
@@ -313,5 +340,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--window", type=_positive_int, default=1000, help="steps of the final average (default 1000)")
     p.add_argument("--stall-timeout", type=float, default=30.0, help="give up after this many seconds without progress")
     p.add_argument("--log-dir", help="directory of the node logs (default .ros/bringup/<time>)")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--runs-dir", default="runs", help="where recorded bags go (default runs/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_bringup)

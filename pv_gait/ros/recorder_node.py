@@ -1,0 +1,105 @@
+"""``recorder`` node: every topic of the contract into a rosbag2-compatible MCAP bag.
+
+Subscribes to each topic of pv_gait.ros.contract (and /clock) with a *raw*
+subscription and writes the serialized bytes as received, stamped with the
+receive time, through pv_gait.bag.rosbag.BagWriter. The offered QoS of each
+topic comes from discovery (the publishers' profiles), as rosbag2 does.
+
+Once it has received the robot's first joint states, odometry and stability
+report it publishes a status ``recorder: recording`` on /diagnostics (and
+then every second with the counts), which ``pv-gait bringup`` waits for
+before it starts the learner, so no step is missed. On Ctrl-C / SIGTERM the
+bag is finalised (summary, index, metadata.yaml); after a SIGKILL,
+``pv-gait bag recover`` gets back every complete chunk.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+from pv_gait.bag.rosbag import BagWriter, now_ns, qos_profiles_yaml
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import declare, publisher, run_node
+
+RECORDER_STATUS = "recorder: recording"
+_NEEDED = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY)
+
+
+def type_name(msg_class: type) -> str:
+    """``pkg/msg/Type`` of a generated message class."""
+    return f"{msg_class.__module__.split('.')[0]}/msg/{msg_class.__name__}"
+
+
+def _qos_dict(profile: Any) -> dict:
+    names = {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all",
+             ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort",
+             DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.TRANSIENT_LOCAL: "transient_local"}
+    return {"history": names.get(profile.history, "keep_last"), "depth": int(profile.depth),
+            "reliability": names.get(profile.reliability, "reliable"), "durability": names.get(profile.durability, "volatile")}
+
+
+class RecorderNode(Node):
+    """Records the contract topics to a bag."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("recorder", **node_kwargs)
+        default = str(Path("runs") / time.strftime("%Y%m%d-%H%M%S"))
+        self.output = Path(declare(self, "output", default, "Bag directory to create."))
+        chunk = declare(self, "chunk_size", 65536, "Bytes per MCAP chunk (what a crash can lose at most).", 1024, 1 << 30)
+        self.writer = BagWriter(self.output, chunk_size=chunk)
+        self.status_pub = publisher(self, contract.DIAGNOSTICS)
+        self.seen: dict[str, int] = {}
+        for topic, msg_type in contract.TOPIC_TYPES.items():
+            self.create_subscription(msg_type, topic, self._callback(topic, msg_type), contract.TOPIC_QOS[topic], raw=True)
+        self.create_timer(1.0, self.publish_status)
+        self.get_logger().info(f"recorder ready: {len(contract.TOPIC_TYPES)} topics into {self.output}")
+
+    def _callback(self, topic: str, msg_type: type):
+        def on_message(data: bytes) -> None:
+            received = now_ns()
+            if topic not in self.writer.topics:
+                offered = [_qos_dict(info.qos_profile) for info in self.get_publishers_info_by_topic(topic)]
+                self.writer.add_topic(topic, type_name(msg_type), qos_profiles_yaml(offered or [_qos_dict(contract.TOPIC_QOS[topic])]))
+            self.writer.write(topic, data, received)
+            first = topic not in self.seen
+            self.seen[topic] = self.seen.get(topic, 0) + 1
+            if first and all(t in self.seen for t in _NEEDED):
+                self.publish_status()
+        return on_message
+
+    @property
+    def ready(self) -> bool:
+        """True once the robot's per-step topics are being recorded."""
+        return all(t in self.seen for t in _NEEDED)
+
+    def publish_status(self) -> None:
+        """/diagnostics status of the recording (OK once ready)."""
+        status = DiagnosticStatus(name=RECORDER_STATUS if self.ready else "recorder: waiting", hardware_id="pv_gait",
+                                  level=DiagnosticStatus.OK if self.ready else DiagnosticStatus.WARN,
+                                  message=str(self.output))
+        status.values = [KeyValue(key=t, value=str(n)) for t, n in sorted(self.seen.items())]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+
+def _finalise(node: RecorderNode) -> str:
+    path = node.writer.close()
+    counts = ", ".join(f"{t} {n}" for t, n in sorted(node.seen.items()))
+    return f"bag finalised: {path} ({sum(node.seen.values())} messages: {counts})"
+
+
+def main(args: "list[str] | None" = None) -> int:
+    """Console script ``recorder``."""
+    return run_node(RecorderNode, args, on_exit=_finalise)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
