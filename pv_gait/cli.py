@@ -94,10 +94,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     from pv_gait import bench, bringup, experiments
+    from pv_gait.bag import cli as bag_cli
+    from pv_gait.bag import replay
 
     experiments.add_parser(sub)
     bench.add_parser(sub)
     bringup.add_parser(sub)
+    bag_cli.add_parsers(sub)
+    replay.add_parser(sub)
     return parser
 
 
@@ -108,7 +112,7 @@ def main(argv: "Sequence[str] | None" = None) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, OSError) as exc:
         print(f"pv-gait {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

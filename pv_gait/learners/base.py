@@ -55,3 +55,25 @@ def argmax_random_tie(values: np.ndarray, rng: np.random.Generator) -> int:
     """Index of the largest value; ties broken uniformly at random."""
     best = np.flatnonzero(values == values.max())
     return int(best[0]) if best.size == 1 else int(rng.choice(best))
+
+
+class GreedyPolicy:
+    """Acts with a learner's ``greedy`` method and learns nothing: evaluation without exploration."""
+
+    def __init__(self, learner: Learner) -> None:
+        if not hasattr(learner, "greedy"):
+            raise TypeError(f"{type(learner).__name__} has no greedy action")
+        self.learner = learner
+        self.n_features, self.n_actions = learner.n_features, learner.n_actions
+
+    @property
+    def values_stored(self) -> int:
+        """Those of the wrapped learner."""
+        return self.learner.values_stored
+
+    def act(self, features: np.ndarray) -> int:
+        """The wrapped learner's greedy action."""
+        return self.learner.greedy(features)  # type: ignore[attr-defined]
+
+    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
+        """Nothing: evaluation only."""

@@ -221,6 +221,13 @@ class PartialViewLearner:
         guess = c * guess + (1.0 - c) * noise
         return argmax_random_tie(guess, self.rng)
 
+    def greedy(self, features: np.ndarray) -> int:
+        """The action whose winner predicts the highest q, without exploration noise
+        (for evaluating what was learned; the paper's learner acts with :meth:`act`)."""
+        features = check_features(features, self.n_features)
+        q = self.stats[self.winners(self.observed(features)), self._actions, _Q]
+        return argmax_random_tie(q, self.rng)
+
     # -- Algorithm 1, system update --------------------------------------------
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
         """Statistics update (Algorithm 3) then partial view management (Algorithm 4)."""

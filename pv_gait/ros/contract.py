@@ -55,9 +55,10 @@ TOPIC_TYPES: dict[str, type] = {
 # -- QoS -------------------------------------------------------------------------
 
 #: Per-step topics: reliable (a lost message would stall lockstep), volatile
-#: (late joiners resynchronise on the next step or re-send), a queue deep
-#: enough to absorb bursts of re-sends.
-STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+#: (late joiners resynchronise on the next step or re-send), and a history of
+#: 1000 so that a subscriber outside the loop (recorder, watcher) that falls
+#: behind by up to 1000 messages loses none.
+STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 #: /clock: reliable, depth 1; compatible with rclpy's best-effort time source.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

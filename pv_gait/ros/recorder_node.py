@@ -38,11 +38,13 @@ def type_name(msg_class: type) -> str:
 
 
 def _qos_dict(profile: Any) -> dict:
-    names = {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all",
-             ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort",
-             DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.TRANSIENT_LOCAL: "transient_local"}
-    return {"history": names.get(profile.history, "keep_last"), "depth": int(profile.depth),
-            "reliability": names.get(profile.reliability, "reliable"), "durability": names.get(profile.durability, "volatile")}
+    # One table per policy: the policy enums are IntEnums whose values overlap.
+    history = {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all"}
+    reliability = {ReliabilityPolicy.RELIABLE: "reliable", ReliabilityPolicy.BEST_EFFORT: "best_effort"}
+    durability = {DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.TRANSIENT_LOCAL: "transient_local"}
+    return {"history": history.get(profile.history, "keep_last"), "depth": int(profile.depth),
+            "reliability": reliability.get(profile.reliability, "reliable"),
+            "durability": durability.get(profile.durability, "volatile")}
 
 
 class RecorderNode(Node):

@@ -1,0 +1,305 @@
+"""Recording to rosbag2 MCAP bags, reading them back with independent readers, recovery, replay, analysis."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+
+from pv_gait.bag.analysis import analyze, load_run
+from pv_gait.bag.rosbag import BagError, bag_info, read_messages, recover
+from pv_gait.bringup import RunLog, graph_processes, ros_environment, start_graph, stop_graph
+from pv_gait.features import feature_names
+from pv_gait.learners import PartialViewLearner
+from pv_gait.params import config_dir
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import subscription
+from pv_gait.ros.recorder_node import RecorderNode
+from pv_gait.runner import run
+from ros_harness import RosHarness
+
+
+def fields_equal(a, b) -> bool:
+    """Field-by-field equality of two ROS messages (or of a ROS message and a decoded mcap_ros2 object)."""
+    if isinstance(a, bytes) and isinstance(b, int):  # ROS `byte`: bytes in rclpy, int in mcap_ros2
+        return a == bytes([b])
+    if hasattr(a, "get_fields_and_field_types"):
+        return all(fields_equal(getattr(a, f), getattr(b, f)) for f in a.get_fields_and_field_types())
+    if isinstance(a, (list, tuple, np.ndarray)) or (hasattr(a, "__len__") and not isinstance(a, (str, bytes))):
+        return len(a) == len(b) and all(fields_equal(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def published_messages() -> list[tuple[str, object]]:
+    names = feature_names(0)
+    msgs = []
+    for k in range(25):
+        positions = np.linspace(-20, 20, 6) + k % 5
+        in_air = np.array([k % 2 == 0, False, k % 2 == 0, False, k % 2 == 1, False])
+        msgs += [(contract.CLOCK, contract.clock_msg(k)),
+                 (contract.JOINT_STATES, contract.model_joint_states(k, positions, in_air)),
+                 (contract.ODOMETRY, contract.odometry_msg(k, 0.025 * k)),
+                 (contract.STABILITY, contract.stability_msg(k, k % 7 == 3, k == 0)),
+                 (contract.FEATURES, contract.features_msg(k, names, np.arange(24) % (k % 3 + 2) == 0)),
+                 (contract.LEG_COMMANDS, contract.command_msg(k, (k * 11) % 64))]
+    return msgs
+
+
+@pytest.fixture(scope="module")
+def recorded_bag(tmp_path_factory) -> tuple[Path, list[tuple[str, object]]]:
+    """Messages published by a test node, recorded by the recorder node (in this process, over DDS)."""
+    bag = tmp_path_factory.mktemp("rt") / "roundtrip"
+    ros = RosHarness()
+    recorder = ros.add(RecorderNode, parameter_overrides=[Parameter("output", value=str(bag))])
+    sent = published_messages()
+    pubs = {t: ros.probe.create_publisher(contract.TOPIC_TYPES[t], t, contract.TOPIC_QOS[t]) for t in contract.TOPIC_TYPES}
+    ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()), 10, "recorder subscriptions")
+    ros.spin_for(0.3)
+    for topic, msg in sent:
+        pubs[topic].publish(msg)
+        ros.spin_for(0.002)
+    expected = {t: sum(1 for tt, _ in sent if tt == t) for t in pubs}
+    expected[contract.CLOCK] = None  # keep-last-1 QoS may merge clock messages
+    ros.spin_until(lambda: all(n is None or recorder.seen.get(t, 0) >= n for t, n in expected.items()), 10, "recording")
+    recorder.writer.close()
+    ros.close()
+    return bag, sent
+
+
+def test_bag_layout_follows_rosbag2(recorded_bag):
+    bag, sent = recorded_bag
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "roundtrip_0.mcap"]
+    info = bag_info(bag)
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap" and info["relative_file_paths"] == ["roundtrip_0.mcap"]
+    from mcap.reader import make_reader
+
+    with (bag / "roundtrip_0.mcap").open("rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert all(s.encoding == "ros2msg" for s in summary.schemas.values())
+        joint = next(s for s in summary.schemas.values() if s.name == "sensor_msgs/msg/JointState").data.decode()
+        assert "MSG: std_msgs/Header" in joint and "MSG: builtin_interfaces/Time" in joint and "=" * 80 in joint
+        for channel in summary.channels.values():
+            assert channel.message_encoding == "cdr"
+            assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
+            qos = yaml.safe_load(channel.metadata["offered_qos_profiles"])
+            assert qos[0]["reliability"] == "reliable"
+        meta = list(reader.iter_metadata())
+        assert meta[0].name == "rosbag2" and "serialized_metadata" in meta[0].metadata
+        assert summary.chunk_indexes  # chunked
+
+
+def test_round_trip_every_message_equal_field_by_field_in_order(recorded_bag):
+    bag, sent = recorded_bag
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    for topic in (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY, contract.FEATURES, contract.LEG_COMMANDS):
+        mine = [m for t, m in sent if t == topic]
+        # rclpy deserialisation of the raw bytes
+        decoded = [deserialize_message(m.data, contract.TOPIC_TYPES[topic]) for m in read_messages(bag, {topic})]
+        assert len(decoded) == len(mine), topic
+        assert all(a == b for a, b in zip(mine, decoded)), topic
+        # mcap_ros2's own decoder, from the ros2msg schema in the file
+        with next(bag.glob("*.mcap")).open("rb") as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            other = [d for _, _, _, d in reader.iter_decoded_messages(topics=[topic], log_time_order=True)]
+        assert len(other) == len(mine) and all(fields_equal(a, b) for a, b in zip(mine, other)), topic
+
+
+def test_an_independent_rosbag2_reader_agrees_with_metadata(recorded_bag):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag, _ = recorded_bag
+    info = bag_info(bag)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        assert reader.message_count == info["message_count"]
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        assert counts == {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types[contract.ODOMETRY] == "nav_msgs/msg/Odometry"
+        odom = [store.deserialize_cdr(raw, conn.msgtype) for conn, _, raw in reader.messages() if conn.topic == contract.ODOMETRY]
+        assert [round(m.pose.pose.position.x, 6) for m in odom] == [round(0.025 * k, 6) for k in range(25)]
+        assert reader.duration == info["duration"]["nanoseconds"] + 1  # rosbags counts the end inclusively
+
+
+def _messages_in_file_order(mcap_path: Path) -> list[tuple[str, bytes]]:
+    from mcap.reader import make_reader
+
+    with mcap_path.open("rb") as fh:
+        return [(c.topic, m.data) for _, c, m in make_reader(fh).iter_messages(log_time_order=False)]
+
+
+@settings(max_examples=25, deadline=None)
+@given(fraction=st.floats(0.0, 1.0))
+def test_truncated_bag_recovers_its_complete_chunks_and_reports(recorded_bag, tmp_path_factory, fraction):
+    bag, _ = recorded_bag
+    source = bag / "roundtrip_0.mcap"
+    original = _messages_in_file_order(source)
+    data = source.read_bytes()
+    cut = int(len(data) * fraction)
+    work = tmp_path_factory.mktemp("cut")
+    (work / "cut.mcap").write_bytes(data[:cut])
+    report = recover(work / "cut.mcap", work / "recovered")
+    got = _messages_in_file_order(work / "recovered" / "recovered_0.mcap")
+    assert got == original[: len(got)]  # a clean prefix: nothing garbled, nothing reordered
+    assert sum(report.messages.values()) == len(got)
+    assert report.bytes_used <= cut and report.bytes_total == cut
+    text = "\n".join(report.lines())
+    assert "recovered" in text and "lost" in text
+    if cut == len(data):
+        assert len(got) == len(original)
+    assert (work / "recovered" / "metadata.yaml").exists()
+
+
+def test_unreadable_bags_give_clear_errors(tmp_path):
+    with pytest.raises(BagError, match="no bag"):
+        list(read_messages(tmp_path / "missing"))
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
+    with pytest.raises(BagError, match="cannot read"):
+        list(read_messages(tmp_path / "junk.mcap"))
+    with pytest.raises(BagError, match="metadata.yaml"):
+        bag_info(tmp_path)
+
+
+# -- a real lockstep run, recorded --------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory) -> tuple[Path, RunLog]:
+    """1500 lockstep steps of the hand-coded gait through the three node processes, recorded."""
+    tmp = tmp_path_factory.mktemp("graph")
+    bag = tmp / "handcoded"
+    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+    procs = graph_processes(config_dir() / "paper.yaml", 3, "handcoded", 1500, "lockstep", env, tmp, bag)
+    ros = RosHarness()
+    log = RunLog()
+    subscription(ros.probe, contract.ODOMETRY, lambda m: log.add_odometry(*contract.parse_odometry(m)))
+    subscription(ros.probe, contract.STABILITY, lambda m: log.add_stability(contract.parse_stability(m).step, contract.parse_stability(m).vetoed))
+    from pv_gait.ros.recorder_node import RECORDER_STATUS
+
+    def on_diag(msg):
+        log.recording = log.recording or any(s.name == RECORDER_STATUS for s in msg.status)
+
+    subscription(ros.probe, contract.DIAGNOSTICS, on_diag)
+    try:
+        start_graph(procs, lambda: ros.executor.spin_once(timeout_sec=0.05), lambda: 0 in log.odometry and log.recording)
+        ros.spin_until(lambda: len(log.reward_by_step) >= 1500, 120, "1500 steps")
+    finally:
+        stop_graph(procs)
+        ros.close()
+    return bag, log
+
+
+def test_analysis_of_a_recorded_run_matches_the_run_log(graph_run, tmp_path):
+    bag, log = graph_run
+    summary = analyze(bag, tmp_path / "analysis", window=100)
+    for name in ("learning_curve.png", "learning_curve.csv", "gait.png", "summary.json", "summary.md"):
+        assert (tmp_path / "analysis" / name).stat().st_size > 0
+    rewards = log.rewards()
+    assert summary["steps"] == 1500
+    assert summary["average_reward"] == pytest.approx(rewards.mean(), abs=1e-3)
+    assert summary["final_average_reward"] == pytest.approx(rewards[-100:].mean(), abs=1e-3)
+    assert summary["vetoed"] == 0 and summary["tripod_gait"]
+    assert json.loads((tmp_path / "analysis" / "summary.json").read_text())["steps"] == 1500
+
+
+def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
+    from pv_gait.bag.replay import replay
+
+    bag, _ = graph_run
+    recorded = [m for m in read_messages(bag, {contract.ODOMETRY})][:300]
+    span = (recorded[-1].log_time_ns - recorded[0].log_time_ns) / 1e9
+    received: list[tuple[float, bytes]] = []
+    ros = RosHarness()
+    ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
+                                  lambda data: received.append((time.perf_counter(), data)), contract.STEP_QOS, raw=True)
+    import threading
+
+    # A bag of the first 300 odometry messages only, replayed at twice the speed.
+    from pv_gait.bag.rosbag import BagWriter
+
+    short = bag.parent / "short_odom"
+    writer = BagWriter(short)
+    info = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in bag_info(bag)["topics_with_message_count"]}
+    writer.add_topic(contract.ODOMETRY, "nav_msgs/msg/Odometry", info[contract.ODOMETRY]["offered_qos_profiles"])
+    for m in recorded:
+        writer.write(m.topic, m.data, m.log_time_ns)
+    writer.close()
+    thread = threading.Thread(target=replay, args=(short, 2.0), kwargs={"quiet": True, "wait_for_subscribers": 5.0})
+    thread.start()
+    ros.spin_until(lambda: len(received) >= 300 or not thread.is_alive(), 60, "replayed odometry")
+    thread.join(30)
+    ros.spin_for(0.2)
+    ros.close()
+    assert [d for _, d in received] == [m.data for m in recorded]  # same bytes, same order
+    took = received[-1][0] - received[0][0]
+    assert took == pytest.approx(span / 2.0, rel=0.25, abs=0.05)  # rate 2 within 25 %
+
+
+def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph_run):
+    from pv_gait.bag.replay import replay
+    from pv_gait.ros.feature_detector_node import FeatureDetectorNode
+
+    bag, _ = graph_run
+    recorded = load_run(bag)
+    ros = RosHarness()
+    ros.add(FeatureDetectorNode, parameter_overrides=[Parameter("seed", value=3)])
+    out: dict[int, np.ndarray] = {}
+
+    def on_features(msg):
+        step, values = contract.parse_features(msg, feature_names(0))
+        out.setdefault(step, values)
+
+    subscription(ros.probe, contract.FEATURES, on_features)
+    import threading
+
+    thread = threading.Thread(target=replay, args=(bag, 2.0), kwargs={"topics": {contract.JOINT_STATES}, "quiet": True,
+                                                                      "wait_for_subscribers": 5.0})
+    thread.start()
+    ros.spin_until(lambda: len(out) >= 1501 or not thread.is_alive(), 120, "features from the replay")
+    thread.join(60)
+    ros.spin_for(0.3)
+    ros.close()
+    assert len(out) == 1501
+    assert all(np.array_equal(out[k], recorded.features[k]) for k in range(1501))
+
+
+def test_transitions_learned_from_a_bag_are_exactly_those_of_the_run(graph_run):
+    """Off-policy learning from a bag sees the very transitions the robot made (same seed in process)."""
+    from pv_gait.learners import HandCodedGait
+    from pv_gait.seeding import spawn_rngs
+    from pv_gait.task import GaitTask
+
+    bag, _ = graph_run
+    from_bag = load_run(bag).transitions()
+    rngs = spawn_rngs(3)
+    task, rule = GaitTask(rngs["robot"], rngs["features"]), HandCodedGait()
+    expected, f = [], task.observe()
+    for t in range(1500):
+        a = rule.act(f)
+        r, _ = task.step(a)
+        if task.is_reset_step(t):
+            f2 = task.reset()
+        else:
+            f2 = task.observe()
+            expected.append((f, a, r, f2))
+        f = f2
+    assert len(from_bag) == len(expected) == 1500 - 7
+    for (f, a, r, f2), (ef, ea, er, ef2) in zip(from_bag, expected):
+        assert np.array_equal(f, ef) and a == ea and r == er and np.array_equal(f2, ef2)
+    learner = PartialViewLearner(24, 64, np.random.default_rng(0))
+    for f, a, r, f2 in from_bag:  # learning without acting
+        learner.learn(f, a, r, f2)
+    assert learner.steps == len(from_bag) and learner.views_generated > 0
