@@ -30,8 +30,9 @@ setup(
         "PyYAML>=6",  # parameter files in config/
     ],
     extras_require={
-        # colcon: the test suite builds the package the way a ROS workspace does.
-        "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3"],
+        # colcon: the suite builds the package the way a ROS workspace does;
+        # rosbags: an independent rosbag2 reader checks the recorded bags.
+        "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3", "rosbags>=0.10"],
     },
     entry_points={
         "console_scripts": [
