@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from hexapod_sim.model import TRIPOD_A, HexapodModel
+from hexapod_sim.model import TRIPOD_A, TRIPOD_B, HexapodModel
 from hexapod_sim.sim_node import HexapodSimNode
 from pv_gait.features import FeatureDetector, feature_names
 from pv_gait.learners import HandCodedGait
@@ -139,3 +139,23 @@ def test_invalid_parameter_values_are_refused(ros):
         ros.add(LearnerNode, parameter_overrides=params(mu=0))
     with pytest.raises(Exception, match="must be one of"):
         ros.add(HexapodSimNode, parameter_overrides=params(mode="fast"))
+
+
+def test_realtime_simulator_keeps_its_rate_and_executes_the_latest_command_or_all_descend(ros):
+    odom = ros.record(contract.ODOMETRY)
+    sim = ros.add(HexapodSimNode, parameter_overrides=params(mode="realtime", control_rate=20.0, seed=1))
+    ros.spin_for(1.0)  # nobody commands: the robot steps anyway, with "all descend"
+    assert 14 <= sim.step <= 26 and sim.vetoes == 0
+    assert sum(n for k, n in sim.monitor.rejected.items() if "deadline" in k) >= sim.step - 1
+
+    def answer(msg):  # a controller that answers every observation at once
+        step = contract.parse_odometry(msg)[0]
+        ros.publish(contract.LEG_COMMANDS, contract.command_msg(step, (0, TRIPOD_A, 0, TRIPOD_B)[step % 4]))
+
+    ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY, answer, contract.STEP_QOS)
+    start, t0 = sim.executed, sim.step
+    ros.spin_for(1.0)
+    distances = sorted({s: x for s, x in map(contract.parse_odometry, odom)}.items())
+    advances = [b[1] - a[1] for a, b in zip(distances, distances[1:]) if a[0] >= t0]
+    assert sim.executed - start >= 14  # the rate holds with a controller too
+    assert max(advances) == pytest.approx(0.05)  # the tripod gait's 50 mm steps were executed

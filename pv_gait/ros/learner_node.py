@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -94,38 +95,30 @@ class LearnerNode(Node):
             del self.parts[min(self.parts)]  # bounded memory: the oldest incomplete step goes
         return self.parts.setdefault(step, StepParts())
 
-    def on_features(self, msg) -> None:
+    def _receive(self, topic: str, parse: Callable[[Any], tuple[int, Any]], part: str, msg: Any) -> None:
+        """Parse one message of ``topic`` into ``StepParts.<part>`` of its step, then try to act."""
         try:
-            step, values = contract.parse_features(msg, self.names)
+            step, value = parse(msg)
         except contract.ContractError as exc:
-            self.monitor.reject(contract.FEATURES, str(exc))
+            self.monitor.reject(topic, str(exc))
             return
-        slot = self._slot(contract.FEATURES, step)
+        slot = self._slot(topic, step)
         if slot is not None:
-            slot.features = values
+            setattr(slot, part, value)
             self._advance(step)
+
+    def on_features(self, msg) -> None:
+        self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), "features", msg)
 
     def on_odometry(self, msg) -> None:
-        try:
-            step, x = contract.parse_odometry(msg)
-        except contract.ContractError as exc:
-            self.monitor.reject(contract.ODOMETRY, str(exc))
-            return
-        slot = self._slot(contract.ODOMETRY, step)
-        if slot is not None:
-            slot.odometry = x
-            self._advance(step)
+        self._receive(contract.ODOMETRY, contract.parse_odometry, "odometry", msg)
 
     def on_stability(self, msg) -> None:
-        try:
-            report = contract.parse_stability(msg)
-        except contract.ContractError as exc:
-            self.monitor.reject(contract.STABILITY, str(exc))
-            return
-        slot = self._slot(contract.STABILITY, report.step)
-        if slot is not None:
-            slot.stability = report
-            self._advance(report.step)
+        def parse(m: Any) -> tuple[int, contract.Stability]:
+            report = contract.parse_stability(m)
+            return report.step, report
+
+        self._receive(contract.STABILITY, parse, "stability", msg)
 
     # -- the control step ---------------------------------------------------------
     def _advance(self, step: int) -> None:
