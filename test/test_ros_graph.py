@@ -153,3 +153,52 @@ def test_nodes_load_parameter_files_and_refuse_invalid_values(tmp_path):
         assert "ready" in text
         if name != "hexapod_sim":
             assert "30 features" in text or "K = 6" in text
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    kids.append(int(entry.name))
+            except (OSError, IndexError, ValueError):
+                continue
+    return kids
+
+
+def _alive(pids: list[int]) -> list[int]:
+    out = []
+    for pid in pids:
+        try:
+            state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            out.append(pid)
+    return out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
+    runs = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "1000000", "--quiet",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
+        time.sleep(0.2)
+    time.sleep(2.0)  # running
+    children = _children(proc.pid)
+    assert len(children) == 4  # simulator, feature detector, learner, recorder
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    deadline = time.monotonic() + 15
+    while _alive(children) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _alive(children) == []  # no orphans, even after SIGKILL of bringup
+    if sig == signal.SIGINT:
+        assert proc.returncode == 0, err
+        assert "steps:" in out and "(finalised)" in out
+        bag = next(runs.iterdir())
+        assert (bag / "metadata.yaml").exists()
