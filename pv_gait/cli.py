@@ -79,6 +79,26 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """What a checkpoint holds: for PV, the learned views and the actions they win, in words."""
+    from pv_gait.features import feature_names
+    from pv_gait.inspection import describe_views
+    from pv_gait.learners import PartialViewLearner, QLearner
+    from pv_gait.persistence import load_checkpoint
+
+    learner, extra = load_checkpoint(args.checkpoint)
+    print(f"{args.checkpoint}: {type(learner).__name__}, {learner.n_features} features, {learner.values_stored:,} values stored, "
+          f"{extra.get('learned', '?')} transitions learned")
+    if isinstance(learner, PartialViewLearner):
+        print(f"{learner.n_views} views ({learner.n_views - learner.n_features} generated, "
+              f"{learner.views_generated} generated and {learner.views_removed} removed in all)")
+        for line in describe_views(learner, feature_names(learner.n_features - 24), top=args.top):
+            print("  " + line)
+    elif isinstance(learner, QLearner):
+        print(f"{len(learner.table)} situations seen of {learner.n_situations:,}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pv-gait``."""
     parser = argparse.ArgumentParser(prog="pv-gait", description=__doc__.splitlines()[0])
@@ -92,6 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--views", type=_nonnegative_int, default=8, help="learned views to print (default 8)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=cmd_demo)
+
+    inspect = sub.add_parser("inspect", help="print what a learner checkpoint has learned")
+    inspect.add_argument("checkpoint", help="checkpoint file (.npz) written by the learner node")
+    inspect.add_argument("--top", type=_positive_int, default=20, help="views to print (default 20)")
+    inspect.set_defaults(func=cmd_inspect)
 
     from pv_gait import bench, bringup, experiments
     from pv_gait.bag import cli as bag_cli

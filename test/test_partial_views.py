@@ -251,3 +251,35 @@ def test_bad_transitions_are_rejected_and_change_nothing():
 def test_values_stored_use_the_paper_s_accounting():
     assert PartialViewLearner(24, 64, np.random.default_rng(0)).values_stored == 3 * 124 * 64 == 23808
     assert PartialViewLearner(24, 64, np.random.default_rng(0), PVConfig(generate_views=False)).values_stored == 3 * 24 * 64
+
+
+def test_views_removed_in_a_step_are_not_combined_in_the_same_step():
+    """Regression: a view of V_ant removed for its small creation error must not be a component
+    of the views generated right after (it would leave an empty or wrong view)."""
+    pv = learner(n_features=4, n_actions=1, mu=6, tau=2, delta=5.0)
+    pv._create(0, 1, error=8.0)  # slots 4 and 5, both observed below and both removed (8, 9 < 50)
+    pv._create(2, 3, error=9.0)
+    set_stat(pv, 4, 0, q=49.0, e=0.0, i=10)  # the best-ranked views of V_ant (closest to the target)
+    set_stat(pv, 5, 0, q=48.0, e=0.0, i=10)
+    for order1 in range(4):  # confident and far from the target: ranked after 4 and 5
+        set_stat(pv, order1, 0, q=0.0, e=0.0, i=10)
+    pv.learn(feats(0, 1, 2, 3), 0, reward=50.0, next_features=feats(1))
+    assert pv.views_removed == 2 and pv.views_generated == 4
+    for slot in np.flatnonzero(pv.in_use):
+        assert pv.masks[slot].any(), f"empty view in slot {slot}"
+    views = [pv.view_features(s) for s in np.flatnonzero(pv.in_use)]
+    assert len(views) == len(set(views))
+
+
+def test_no_empty_or_duplicate_view_ever_appears_in_a_long_run():
+    from pv_gait.runner import run
+
+    pv = run("pv", 6, 20000).learner
+    used = np.flatnonzero(pv.in_use)
+    assert all(pv.masks[s].any() for s in used)
+    keys = [pv.masks[s].tobytes() for s in used]
+    assert len(keys) == len(set(keys)) and pv.n_views == len(used)
+    for s in used[pv.n_features:]:  # components are subsets of the view
+        for p in pv.parents[s]:
+            if p >= 0:
+                assert pv.in_use[p] and not np.any(pv.masks[p] & ~pv.masks[s])

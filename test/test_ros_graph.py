@@ -202,3 +202,36 @@ def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
         assert "steps:" in out and "(finalised)" in out
         bag = next(runs.iterdir())
         assert (bag / "metadata.yaml").exists()
+
+
+def test_learner_killed_with_sigkill_resumes_from_its_checkpoint(graph):
+    ckpt = graph.tmp / "learner.npz"
+    learner_params = {"checkpoint": str(ckpt), "checkpoint_every": 100, "resume": True}
+    graph.start_graph(learner=learner_params, hexapod_sim={"resend_timeout": 0.2})
+    graph.wait_steps(650, timeout=90)
+    graph.procs["learner"].proc.send_signal(signal.SIGKILL)
+    graph.procs["learner"].proc.wait(10)
+    graph.ros.spin_for(0.5)
+    killed_at = graph.log.last_step
+    from pv_gait.persistence import load_checkpoint
+
+    _, extra = load_checkpoint(ckpt)
+    assert killed_at - 100 - 5 <= extra["learned"] <= killed_at  # at most one interval (+ resets) lost
+    graph.procs["learner"] = graph.start("learner", **learner_params)
+    graph.wait_steps(killed_at + 300, timeout=90)
+    graph.procs["learner"].stop()
+    log = (graph.tmp / "learner.log").read_text()
+    assert f"resumed from {ckpt}: {extra['learned']} transitions learned before" in log
+    final, _ = load_checkpoint(ckpt)  # saved again at shutdown, and still valid
+    assert final.steps > extra["learned"]
+
+
+def test_a_corrupt_checkpoint_is_refused_kept_aside_and_nothing_is_learned(tmp_path):
+    ckpt = tmp_path / "learner.npz"
+    ckpt.write_bytes(b"PK\x03\x04 definitely not a checkpoint")
+    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+    proc = subprocess.run(node_command("learner", None, {"checkpoint": str(ckpt), "resume": True}), env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert f"checkpoint {ckpt}" in proc.stderr and "not resuming" in proc.stderr
+    assert not ckpt.exists() and (tmp_path / "learner.npz.rejected-1").read_bytes().startswith(b"PK\x03\x04 definitely")

@@ -325,6 +325,9 @@ class PartialViewLearner:
         # (Partial view generation) combine pairs of V_ant, best-ranked first.
         # Choice: rank by c|q_vi(a) - q| + (1 - c)(q_max - q_min) with the
         # pre-update q and c, then try pairs (0,1), (0,2), (1,2), (0,3), ...
+        # Only views still in PV can be combined: some of V_ant may have just been removed.
+        kept = self.in_use[v_ant]
+        v_ant, q_old, c_old = v_ant[kept], q_old[kept], c_old[kept]
         spread = self.q_max - self.q_min
         rank = v_ant[np.argsort(c_old * np.abs(q_old - q_target) + (1.0 - c_old) * spread, kind="stable")]
         created = 0

@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import sys
+from pathlib import Path
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -26,7 +27,9 @@ from rclpy.node import Node
 
 from hexapod_sim.model import N_ACTIONS
 from pv_gait.features import feature_names
+from pv_gait.learners import HandCodedGait, PartialViewLearner, QLearner
 from pv_gait.params import params_from_dict, parameter_specs
+from pv_gait.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.ros import contract
 from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 from pv_gait.runner import make_learner
@@ -70,10 +73,18 @@ class LearnerNode(Node):
         values = {name: declare(self, name, spec.default, spec.description, spec.low, spec.high, spec.choices)
                   for name, spec in parameter_specs().items() if name not in ("reset_every", "irrelevant_rate")}
         params = params_from_dict(values)
+        checkpoint = declare(self, "checkpoint", "", "Checkpoint file (.npz) to save to and resume from; empty: none.")
+        self.checkpoint_every = declare(self, "checkpoint_every", 1000,
+                                        "Save the checkpoint every this many learned transitions (0: only at shutdown).", 0, 10**9)
+        resume = declare(self, "resume", False, "Start from the checkpoint if the file exists.")
+        self.checkpoint = Path(checkpoint) if checkpoint else None
         self.algorithm = params.algorithm
         self.names = feature_names(params.task.n_irrelevant)
         self.learner = make_learner(params.algorithm, params.task.n_irrelevant, spawn_rngs(params.seed)["learner"],
                                     params.pv, params.q)
+        self.resumed_from = 0
+        if resume and self.checkpoint is not None and self.checkpoint.exists():
+            self._resume(self.checkpoint)
         self.monitor = InputMonitor(self)
         self.parts: dict[int, StepParts] = {}
         self.last: "Decision | None" = None
@@ -85,6 +96,28 @@ class LearnerNode(Node):
         subscription(self, contract.ODOMETRY, self.on_odometry)
         subscription(self, contract.STABILITY, self.on_stability)
         self.get_logger().info(f"learner ready: {self.algorithm}, {len(self.names)} features, {N_ACTIONS} actions")
+
+    # -- persistence -----------------------------------------------------------------
+    def _resume(self, path: Path) -> None:
+        """Load the checkpoint, or set it aside and refuse to start."""
+        try:
+            learner, extra = load_checkpoint(path)
+            kind = {PartialViewLearner: "pv", QLearner: "qlearning", HandCodedGait: "handcoded"}[type(learner)]
+            if kind != self.algorithm or learner.n_features != len(self.names):
+                raise CheckpointError(f"checkpoint {path}: holds a {kind} learner over {learner.n_features} features, "
+                                      f"this node runs {self.algorithm} over {len(self.names)}")
+        except CheckpointError as exc:
+            aside = set_aside(path)
+            raise CheckpointError(f"{exc}; moved aside to {aside}, not resuming") from None
+        self.learner = learner
+        self.learned = self.resumed_from = int(extra.get("learned", 0))
+        self.get_logger().info(f"resumed from {path}: {self.learned} transitions learned before")
+
+    def save(self) -> None:
+        """Write the checkpoint (atomically) if one is configured."""
+        if self.checkpoint is not None:
+            save_checkpoint(self.learner, self.checkpoint,
+                            {"learned": self.learned, "step": None if self.last is None else self.last.step})
 
     # -- message handlers: parse, validate, store ----------------------------------
     def _slot(self, topic: str, step: int) -> "StepParts | None":
@@ -138,6 +171,8 @@ class LearnerNode(Node):
             self.learner.learn(last.features, last.action, r, slot.features)
             self.learned += 1
             self.rewards.append(r)
+            if self.checkpoint_every and self.learned % self.checkpoint_every == 0:
+                self.save()
         action = self.learner.act(slot.features)
         msg = contract.command_msg(step, action)
         self.last = Decision(step, slot.features, slot.odometry, action, msg)
@@ -147,8 +182,9 @@ class LearnerNode(Node):
 
 
 def _report(node: LearnerNode) -> str:
+    node.save()
     last = "none" if node.last is None else str(node.last.step)
-    return (f"stopped: last step {last}, {node.learned} transitions learned, "
+    return (f"stopped: last step {last}, {node.learned} transitions learned ({node.resumed_from} before resuming), "
             f"{sum(node.monitor.rejected.values())} inputs rejected")
 
 

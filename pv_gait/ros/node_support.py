@@ -142,8 +142,11 @@ def run_node(factory: Callable[[], N], args: "list[str] | None" = None, on_exit:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException, ValueError) as exc:
+    except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException) as exc:
         print(f"error: invalid parameter: {exc}", file=sys.stderr)
+        status = 2
+    except ValueError as exc:  # bad parameter combinations, refused checkpoints
+        print(f"error: {exc}", file=sys.stderr)
         status = 2
     finally:
         if node is not None:

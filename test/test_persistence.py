@@ -1,0 +1,134 @@
+"""Checkpoints: exact round trip, atomic writes, and clear refusal of anything damaged or foreign."""
+
+from __future__ import annotations
+
+import io
+import zipfile
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pv_gait.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
+from pv_gait.runner import run
+from pv_gait.seeding import spawn_rngs
+from pv_gait.task import GaitTask
+
+
+def continue_run(learner, seed: int, steps: int) -> np.ndarray:
+    return run("pv", seed, steps, learner=learner).rewards
+
+
+@pytest.mark.parametrize("algorithm", ["pv", "qlearning", "handcoded"])
+def test_a_loaded_checkpoint_continues_exactly_like_the_original(tmp_path, algorithm):
+    trained = run(algorithm, 1, 3000).learner
+    path = save_checkpoint(trained, tmp_path / "ckpt.npz", extra={"step": 3000})
+    loaded, extra = load_checkpoint(path)
+    assert extra == {"step": 3000} and type(loaded) is type(trained)
+    assert np.array_equal(continue_run(trained, 7, 1500), continue_run(loaded, 7, 1500))
+
+
+def test_pv_checkpoint_restores_views_statistics_and_counters(tmp_path):
+    pv = run("pv", 2, 4000).learner
+    loaded, _ = load_checkpoint(save_checkpoint(pv, tmp_path / "pv.npz"))
+    assert np.array_equal(loaded.masks, pv.masks) and np.array_equal(loaded.stats, pv.stats)
+    assert (loaded.steps, loaded.n_views, loaded.q_min, loaded.q_max) == (pv.steps, pv.n_views, pv.q_min, pv.q_max)
+    assert loaded.rng.bit_generator.state == pv.rng.bit_generator.state
+
+
+def test_save_is_atomic_and_never_leaves_a_partial_file(tmp_path):
+    pv = run("pv", 0, 500).learner
+    path = save_checkpoint(pv, tmp_path / "a.npz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npz"]  # the temporary file was renamed
+    first = path.read_bytes()
+    save_checkpoint(run("pv", 0, 800).learner, path)
+    assert path.read_bytes() != first
+    assert load_checkpoint(path)[0].steps == 800 - 4  # four episode ends are not learned from
+
+
+def test_damaged_foreign_and_incompatible_checkpoints_are_refused_clearly(tmp_path):
+    good = save_checkpoint(run("pv", 0, 500).learner, tmp_path / "good.npz").read_bytes()
+    cases = {
+        "missing.npz": None,
+        "truncated.npz": good[: len(good) // 2],
+        "text.npz": b"hello, I am not a checkpoint",
+    }
+    foreign = io.BytesIO()
+    np.savez(foreign, weights=np.zeros(3))
+    cases["foreign.npz"] = foreign.getvalue()
+    for name, data in cases.items():
+        if data is not None:
+            (tmp_path / name).write_bytes(data)
+        with pytest.raises(CheckpointError, match=name):
+            load_checkpoint(tmp_path / name)
+    # Incompatible: a future format version, and statistics tampered out of range.
+    with zipfile.ZipFile(io.BytesIO(good)) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    with np.load(io.BytesIO(good)) as d:
+        arrays = {k: d[k] for k in d.files}
+    import json
+
+    meta = json.loads(arrays["meta"].tobytes())
+    for change, message in [({"version": 99}, "format version 99"), ({"kind": "sarsa"}, "unknown learner kind")]:
+        bad = dict(arrays, meta=np.frombuffer(json.dumps({**meta, **change}).encode(), dtype=np.uint8))
+        np.savez(tmp_path / "bad.npz", **bad)
+        with pytest.raises(CheckpointError, match=message):
+            load_checkpoint(tmp_path / "bad.npz")
+    records = arrays["records"].copy()
+    records[30, 5, 2] = 99  # confidence index beyond eta
+    np.savez(tmp_path / "bad.npz", **dict(arrays, records=records))
+    with pytest.raises(CheckpointError, match="confidence indices"):
+        load_checkpoint(tmp_path / "bad.npz")
+    assert entries  # the good file was a real zip archive
+
+
+def test_a_refused_checkpoint_is_kept_aside_not_overwritten(tmp_path):
+    path = tmp_path / "c.npz"
+    path.write_bytes(b"garbage")
+    moved = set_aside(path)
+    assert not path.exists() and moved.read_bytes() == b"garbage" and moved.name == "c.npz.rejected-1"
+    path.write_bytes(b"more garbage")
+    assert set_aside(path).name == "c.npz.rejected-2"
+
+
+_GOOD: dict[str, bytes] = {}
+
+
+def _good_bytes(tmp_path_factory) -> bytes:
+    if "pv" not in _GOOD:
+        _GOOD["pv"] = save_checkpoint(run("pv", 0, 300).learner, tmp_path_factory.mktemp("g") / "g.npz").read_bytes()
+    return _GOOD["pv"]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzzed_checkpoints_give_a_clear_error_or_a_valid_learner(tmp_path_factory, data):
+    good = _good_bytes(tmp_path_factory)
+    mode = data.draw(st.sampled_from(["random", "truncate", "flip"]))
+    if mode == "random":
+        blob = data.draw(st.binary(max_size=4096))
+    elif mode == "truncate":
+        blob = good[: data.draw(st.integers(0, len(good) - 1))]
+    else:
+        blob = bytearray(good)
+        for pos in data.draw(st.lists(st.integers(0, len(good) - 1), min_size=1, max_size=8)):
+            blob[pos] ^= 1 << data.draw(st.integers(0, 7))
+        blob = bytes(blob)
+    path = tmp_path_factory.mktemp("f") / "fuzz.npz"
+    path.write_bytes(blob)
+    try:
+        learner, _ = load_checkpoint(path)
+    except CheckpointError as exc:
+        assert "fuzz.npz" in str(exc)
+        return
+    # A flip that survived validation (e.g. inside a float) must still give a working learner.
+    rngs = spawn_rngs(0)
+    task = GaitTask(rngs["robot"], rngs["features"])
+    f = task.observe()
+    for _ in range(20):
+        a = learner.act(f)
+        r, _ = task.step(a)
+        f2 = task.observe()
+        learner.learn(f, a, r, f2)
+        f = f2
