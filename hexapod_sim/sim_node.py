@@ -20,8 +20,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import json
 import sys
 import time
+from pathlib import Path
 
 from rclpy.node import Node
 
@@ -43,10 +45,16 @@ class HexapodSimNode(Node):
         timeout = declare(self, "resend_timeout", 0.5, "Lockstep: seconds without a command before the current step is published again.", 0.01, 60.0)
         self.reset_every = declare(self, "reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9)
         self.max_steps = declare(self, "max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12)
+        state_file = declare(self, "state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none.")
+        self.state_every = declare(self, "state_every", 100, "Save the state file every this many steps.", 1, 10**9)
 
         self.robot = HexapodModel(spawn_rngs(seed)["robot"])
         self.step = 0
         self.distance_m = 0.0
+        self.state_file = Path(state_file) if state_file else None
+        self.restarted = False
+        if self.state_file is not None and self.state_file.exists():
+            self._restore_state()
         self.vetoed = False
         self.episode_start = True
         self.executed = 0
@@ -68,6 +76,24 @@ class HexapodSimNode(Node):
             self.create_timer(1.0 / rate, self.on_control_tick)
         self.publish_state()
         self.get_logger().info(f"hexapod_sim ready: {self.mode} mode, seed {seed}, new posture every {self.reset_every} steps")
+
+    def _restore_state(self) -> None:
+        """After a restart: continue the step numbering above every step published before
+        (saved every state_every steps), as a new episode (the posture was lost)."""
+        try:
+            saved = json.loads(self.state_file.read_text())
+            step, distance = int(saved["step"]), float(saved["distance_m"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"state file {self.state_file} is unreadable ({exc}); remove it to start afresh") from None
+        self.step = step + self.state_every + 1
+        self.distance_m = distance
+        self.restarted = True
+        self.get_logger().warning(f"restarted: continuing at step {self.step} (state saved at step {step}), new posture")
+
+    def _save_state(self) -> None:
+        tmp = self.state_file.with_name(self.state_file.name + ".tmp")
+        tmp.write_text(json.dumps({"step": self.step, "distance_m": self.distance_m}))
+        tmp.replace(self.state_file)
 
     @property
     def finished(self) -> bool:
@@ -93,6 +119,8 @@ class HexapodSimNode(Node):
         self.episode_start = bool(self.reset_every) and self.step % self.reset_every == 0
         if self.episode_start:
             self.robot.reset()
+        if self.state_file is not None and self.step % self.state_every == 0:
+            self._save_state()
         self.publish_state()
 
     def on_command(self, msg) -> None:

@@ -110,15 +110,23 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
                     env: dict[str, str], log_dir: Path, record: "Path | None" = None) -> list[NodeProcess]:
     """The node processes of one run (not started): the three nodes, and the recorder if ``record``."""
+    # The simulator keeps its step counter and the learner its checkpoint in the
+    # log directory, so that a node restarted by `watch` carries on.
     overrides: dict[str, dict[str, object]] = {
-        "hexapod_sim": {"seed": seed, "max_steps": steps, "mode": mode},
+        "hexapod_sim": {"seed": seed, "max_steps": steps, "mode": mode, "state_file": str(log_dir / "hexapod_sim.state")},
         "feature_detector": {"seed": seed},
-        "learner": {"seed": seed, "algorithm": algorithm},
+        "learner": {"seed": seed, "algorithm": algorithm, "checkpoint": str(log_dir / "learner.npz"), "resume": True},
     }
     if record is not None:
         overrides["recorder"] = {"output": str(record)}
     return [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
             for name in NODE_MODULES if name in overrides]
+
+
+def bag_part(processes: list[NodeProcess]) -> Path:
+    """The bag directory the recorder process is writing now."""
+    rec = next(p for p in processes if p.name == "recorder")
+    return Path(next(a for a in rec.argv if a.startswith("output:=")).split(":=", 1)[1])
 
 
 def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
@@ -158,6 +166,8 @@ class RunLog:
     actions: dict[int, int] = field(default_factory=dict)
     reward_by_step: dict[int, float] = field(default_factory=dict)
     recording: bool = False
+    events: list[str] = field(default_factory=list)
+    bag_parts: list[Path] = field(default_factory=list)
 
     def add_odometry(self, step: int, x: float) -> None:
         self.odometry[step] = x
@@ -190,6 +200,29 @@ class RunLog:
     @property
     def last_step(self) -> int:
         return max(self.odometry, default=0)
+
+
+def restart(proc: NodeProcess, log: "RunLog", max_restarts: int) -> None:
+    """Restart a node that died (up to ``max_restarts`` times), noting it in the run log.
+
+    The learner resumes from its checkpoint and the simulator continues its
+    step numbering; a restarted recorder writes a new bag part, and the part it
+    was writing is recovered at the end.
+    """
+    code = proc.proc.returncode if proc.proc is not None else None
+    if proc.restarts >= max_restarts:
+        raise RuntimeError(f"{proc.name} exited (status {code}) and was restarted {proc.restarts} times already; "
+                           f"see {proc.log_path}")
+    proc.restarts += 1
+    if proc.name == "recorder":
+        argv = list(proc.argv)
+        k = next(i for i, a in enumerate(argv) if a.startswith("output:="))
+        base = argv[k].split(":=", 1)[1].rsplit(".part", 1)[0]
+        log.bag_parts.append(Path(argv[k].split(":=", 1)[1]))
+        argv[k] = f"output:={base}.part{proc.restarts + 1}"
+        proc.argv = argv
+    log.events.append(f"step {log.last_step}: {proc.name} exited (status {code}), restart {proc.restarts}")
+    proc.start()
 
 
 def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, env: dict[str, str]) -> RunLog:
@@ -254,9 +287,9 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
                     recent = log.recent_mean(1000)
                     bar.update(done - bar.n)
                     bar.set_postfix(avg_reward="-" if recent is None else f"{recent:6.2f}")
-            dead = [p.name for p in processes if not p.alive]
-            if dead:
-                raise RuntimeError(f"node(s) {', '.join(dead)} exited; see {processes[0].log_path.parent}")
+            for proc in processes:
+                if not proc.alive:
+                    restart(proc, log, args.max_restarts)
             if time.monotonic() - last_change > args.stall_timeout:
                 raise RuntimeError(f"no progress for {args.stall_timeout} s at step {log.last_step}")
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -316,9 +349,22 @@ def cmd_bringup(args: argparse.Namespace) -> int:
         for line in summarise(log, args.window):
             print(line)
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    if log is not None:
+        print("faults: " + ("; ".join(log.events) if log.events else "none"))
     if bag is not None:
-        state = "finalised" if (bag / "metadata.yaml").exists() else "NOT finalised (pv-gait bag recover)"
-        print(f"bag: {bag} ({state})")
+        parts = (log.bag_parts if log is not None else []) + [bag_part(processes)]
+        for part in dict.fromkeys(parts):
+            if (part / "metadata.yaml").exists():
+                print(f"bag: {part} (finalised)")
+            elif part.exists():
+                from pv_gait.bag.rosbag import BagError, recover
+
+                try:
+                    report = recover(part)
+                    print(f"bag: {part} (interrupted; recovered into {report.output}: "
+                          f"{sum(report.messages.values())} messages, {report.bytes_total - report.bytes_used} bytes lost)")
+                except (BagError, OSError) as exc:
+                    print(f"bag: {part} (interrupted, not recoverable: {exc})")
     if bad:
         status = status or 1
     return status
@@ -339,6 +385,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
                    default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     p.add_argument("--window", type=_positive_int, default=1000, help="steps of the final average (default 1000)")
     p.add_argument("--stall-timeout", type=float, default=30.0, help="give up after this many seconds without progress")
+    p.add_argument("--max-restarts", type=_nonnegative_int, default=3, help="restarts allowed per node (default 3)")
     p.add_argument("--log-dir", help="directory of the node logs (default .ros/bringup/<time>)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--runs-dir", default="runs", help="where recorded bags go (default runs/)")

@@ -235,3 +235,50 @@ def test_a_corrupt_checkpoint_is_refused_kept_aside_and_nothing_is_learned(tmp_p
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert f"checkpoint {ckpt}" in proc.stderr and "not resuming" in proc.stderr
     assert not ckpt.exists() and (tmp_path / "learner.npz.rejected-1").read_bytes().startswith(b"PK\x03\x04 definitely")
+
+
+def _child_named(pid: int, module: str) -> "int | None":
+    for child in _alive(_children(pid)):
+        try:
+            if module in (Path("/proc") / str(child) / "cmdline").read_bytes().decode(errors="replace"):
+                return child
+        except OSError:
+            continue
+    return None
+
+
+def test_bringup_restarts_every_killed_node_and_the_run_completes(tmp_path):
+    from pv_gait.bag.rosbag import read_messages
+    from pv_gait.bringup import NODE_MODULES
+
+    runs = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "3000", "--quiet", "--stall-timeout", "30",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
+        time.sleep(0.2)
+    killed = []
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "logs" / "learner.npz").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)  # the first checkpoint (after 1000 learned transitions)
+    for name in ("learner", "hexapod_sim", "feature_detector", "recorder"):
+        time.sleep(1.5)
+        deadline = time.monotonic() + 20
+        pid = None
+        while pid is None and time.monotonic() < deadline:
+            pid = _child_named(proc.pid, NODE_MODULES[name])
+            time.sleep(0.1)
+        assert pid is not None, f"{name} not running"
+        os.kill(pid, signal.SIGKILL)
+        killed.append(name)
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, out + err
+    for name in killed:
+        assert f"{name} exited (status -9), restart 1" in out
+    assert "steps: 3" in out  # the run reached its step budget (numbering continues past restarts)
+    assert "resumed from" in (tmp_path / "logs" / "learner.log").read_text()
+    assert "restarted: continuing at step" in (tmp_path / "logs" / "hexapod_sim.log").read_text()
+    bags = [p for p in runs.iterdir() if (p / "metadata.yaml").exists()]
+    assert len(bags) >= 2  # the killed recorder's part (recovered) and the final one
+    assert all(sum(1 for _ in read_messages(b)) > 0 for b in bags)
