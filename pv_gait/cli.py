@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("--top", type=_positive_int, default=20, help="views to print (default 20)")
     inspect.set_defaults(func=cmd_inspect)
 
-    from pv_gait import bench, bringup, experiments
+    from pv_gait import bench, bringup, experiments, soak
     from pv_gait.bag import cli as bag_cli
     from pv_gait.bag import replay
 
@@ -127,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     bringup.add_parser(sub)
     bag_cli.add_parsers(sub)
     replay.add_parser(sub)
+    soak.add_parser(sub)
     return parser
 
 

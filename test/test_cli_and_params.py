@@ -71,3 +71,9 @@ def test_cli_errors_are_one_line_without_traceback(tmp_path):
     assert proc.stderr.count("\n") == 1 and "'tau' must be in [1, 10000], got 0" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "pv_gait.cli", "demo", "--steps", "-3"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_soak_smoke_reports_memory_and_view_cap(capsys):
+    assert main(["soak", "--steps", "4000", "--chunk", "1000"]) in (0, 1)
+    out = capsys.readouterr().out
+    assert "RSS" in out and "views within the cap: True" in out
