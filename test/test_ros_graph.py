@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -179,20 +180,56 @@ def _alive(pids: list[int]) -> list[int]:
     return out
 
 
+@contextlib.contextmanager
+def _bringup(cmd: list[str]):
+    """A bringup subprocess that is killed (its nodes die with it) whatever the test does."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=30)
+
+
+def _kill_each_node(proc, tmp_path):
+    from pv_gait.bringup import NODE_MODULES
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
+        time.sleep(0.2)
+    killed = []
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "logs" / "learner.npz").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)  # the first checkpoint (after 1000 learned transitions)
+    for name in ("learner", "hexapod_sim", "feature_detector", "recorder"):
+        time.sleep(1.5)
+        deadline = time.monotonic() + 20
+        pid = None
+        while pid is None and time.monotonic() < deadline:
+            pid = _child_named(proc.pid, NODE_MODULES[name])
+            time.sleep(0.1)
+        assert pid is not None, f"{name} not running"
+        os.kill(pid, signal.SIGKILL)
+        killed.append(name)
+    out, err = proc.communicate(timeout=240)
+    return out, err, killed
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "1000000", "--quiet",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
-        time.sleep(0.2)
-    time.sleep(2.0)  # running
-    children = _children(proc.pid)
-    assert len(children) == 4  # simulator, feature detector, learner, recorder
-    proc.send_signal(sig)
-    out, err = proc.communicate(timeout=60)
+    with _bringup(cmd) as proc:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
+            time.sleep(0.2)
+        time.sleep(2.0)  # running
+        children = _children(proc.pid)
+        assert len(children) == 4  # simulator, feature detector, learner, recorder
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
     deadline = time.monotonic() + 15
     while _alive(children) and time.monotonic() < deadline:
         time.sleep(0.2)
@@ -249,30 +286,12 @@ def _child_named(pid: int, module: str) -> "int | None":
 
 def test_bringup_restarts_every_killed_node_and_the_run_completes(tmp_path):
     from pv_gait.bag.rosbag import read_messages
-    from pv_gait.bringup import NODE_MODULES
 
     runs = tmp_path / "runs"
     cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "3000", "--quiet", "--stall-timeout", "30",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
-        time.sleep(0.2)
-    killed = []
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "logs" / "learner.npz").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)  # the first checkpoint (after 1000 learned transitions)
-    for name in ("learner", "hexapod_sim", "feature_detector", "recorder"):
-        time.sleep(1.5)
-        deadline = time.monotonic() + 20
-        pid = None
-        while pid is None and time.monotonic() < deadline:
-            pid = _child_named(proc.pid, NODE_MODULES[name])
-            time.sleep(0.1)
-        assert pid is not None, f"{name} not running"
-        os.kill(pid, signal.SIGKILL)
-        killed.append(name)
-    out, err = proc.communicate(timeout=240)
+    with _bringup(cmd) as proc:
+        out, err, killed = _kill_each_node(proc, tmp_path)
     assert proc.returncode == 0, out + err
     for name in killed:
         assert f"{name} exited (status -9), restart 1" in out
