@@ -270,6 +270,15 @@ DEFAULT_STEPS = 50000
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     """``pv-gait experiment``."""
+    if args.name == "scaling":
+        from pv_gait.scaling import run_scaling
+
+        out = Path(args.out)
+        summary = run_scaling(args.seeds, args.steps, args.jobs, out, progress=not args.quiet)
+        print((out / "scaling.md").read_text())
+        print(f"wrote {out}/ (scaling.json, scaling.md, reward_vs_k.png, cost_vs_k.png, reward_vs_mu.png) "
+              f"in {summary['wall_clock_seconds']} s")
+        return 0
     names = list(EXPERIMENTS) if args.name == "all" else [args.name]
     summary = run_experiments(names, args.seeds, args.steps, args.jobs, Path(args.out), progress=not args.quiet)
     print((Path(args.out) / "summary.md").read_text())
@@ -283,7 +292,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     from pv_gait.cli import _positive_int
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all"))
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling"))
     p.add_argument("--seeds", type=_positive_int, default=20, help="seeds per algorithm (default 20)")
     p.add_argument("--steps", type=_positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
     p.add_argument("--jobs", type=_positive_int, default=2, help="parallel processes (default 2)")

@@ -48,3 +48,14 @@ def test_bad_arguments_give_one_line_and_exit_2(tmp_path, capsys):
     assert main(["experiment", "fig4", "--steps", "10", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "error: --steps must be at least 1000" in err and "Traceback" not in err
+
+
+def test_scaling_study_smoke_writes_its_tables_and_plots(tmp_path):
+    assert main(["experiment", "scaling", "--seeds", "2", "--steps", "1000", "--jobs", "2", "--out", str(tmp_path), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "scaling.json").read_text())
+    assert set(summary["K"]) == {"0", "6", "24", "100", "500"} and set(summary["mu"]) == {"24", "64", "124", "256", "512"}
+    assert summary["K"]["500"]["pv"]["values_stored"] == 3 * (124 + 500) * 64
+    assert "qlearning" not in summary["K"]["100"] and summary["K"]["100"]["qlearning_table_values"] == 2**112 * 64
+    assert summary["mu"]["124"]["pv"] == summary["K"]["0"]["pv"]
+    for name in ("scaling.md", "reward_vs_k.png", "cost_vs_k.png", "reward_vs_mu.png"):
+        assert (tmp_path / name).stat().st_size > 0
