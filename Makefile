@@ -24,7 +24,7 @@ experiment: $(STAMP)
 	$(BIN)/pv-gait experiment all --out docs/results
 
 bench: $(STAMP)
-	$(BIN)/pv-gait bench
+	$(BIN)/pv-gait bench --json bench/results.json --markdown docs/benchmarks.md
 
 clean:
 	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis

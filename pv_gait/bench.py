@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -51,8 +52,18 @@ def bench_pingpong(round_trips: int, env: dict[str, str], log_dir: Path) -> dict
     return {"round_trips_per_s": float(len(rtts) / rtts.sum()), **_quantiles(rtts)}
 
 
-def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Path, warmup: int = 200) -> dict[str, float]:
-    """Lockstep loop through the three node processes: steps/s and per-step latency.
+def peak_rss_mb(pid: int) -> float:
+    """Peak resident set size (VmHWM) of a process in MiB."""
+    for line in (Path("/proc") / str(pid) / "status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Path, record: bool = False,
+                   warmup: int = 200) -> dict[str, Any]:
+    """Lockstep loop through the three node processes (and the recorder if ``record``):
+    steps/s, per-step latency and the peak RSS of every node process.
 
     A watcher in this process records when each step's odometry arrives; the
     per-step latency is the interval between consecutive steps (one full
@@ -66,21 +77,29 @@ def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Pat
     from pv_gait.params import config_dir
     from pv_gait.ros import contract
     from pv_gait.ros.node_support import subscription
+    from pv_gait.ros.recorder_node import RECORDER_STATUS
 
-    processes = graph_processes(config_dir() / "paper.yaml", 0, algorithm, steps + warmup, "lockstep", env, log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    processes = graph_processes(config_dir() / "paper.yaml", 0, algorithm, steps + warmup, "lockstep", env, log_dir,
+                                log_dir / "bag" if record else None)
     arrivals: dict[int, float] = {}
+    recording = [not record]
     rclpy.init()
     node = Node("pv_gait_bench_watch")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     subscription(node, contract.ODOMETRY, lambda m: arrivals.setdefault(contract.stamp_step(m.header.stamp), time.perf_counter()))
+    subscription(node, contract.DIAGNOSTICS,
+                 lambda m: recording.__setitem__(0, recording[0] or any(x.name == RECORDER_STATUS for x in m.status)))
     deadline = time.monotonic() + 120 + steps / 50
+    rss: dict[str, float] = {}
     try:
-        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05), lambda: 0 in arrivals)
+        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05), lambda: 0 in arrivals and recording[0])
         while len(arrivals) <= steps + warmup and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
             if not all(p.alive for p in processes) and len(arrivals) <= steps + warmup:
                 raise RuntimeError(f"a node exited during the benchmark; logs in {log_dir}")
+        rss = {p.name: round(peak_rss_mb(p.proc.pid), 1) for p in processes if p.alive}
     finally:
         for p in processes:
             p.stop()
@@ -92,18 +111,121 @@ def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Pat
     if times.size < steps // 2:
         raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
     gaps = np.diff(times)
-    return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps)}
+    return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
+            "peak_rss_mb": rss, "recording": record}
+
+
+def bench_pv_phases(steps: int, seed: int = 0) -> dict[str, float]:
+    """Microseconds per step of each phase of the in-process PV loop (features, action
+    selection, statistics update, view management, simulator), from one run."""
+    import pv_gait.learners.partial_views as pvm
+    from pv_gait.features import FeatureDetector
+    from hexapod_sim.model import HexapodModel
+
+    spent = {"features": 0.0, "action selection": 0.0, "statistics update": 0.0, "view management": 0.0, "simulator": 0.0}
+    originals = []
+
+    def timed(owner: type, name: str, phase: str) -> None:
+        original = getattr(owner, name)
+        originals.append((owner, name, original))
+
+        def wrapper(*a, **k):
+            t = time.perf_counter()
+            try:
+                return original(*a, **k)
+            finally:
+                spent[phase] += time.perf_counter() - t
+
+        setattr(owner, name, wrapper)
+
+    timed(FeatureDetector, "detect", "features")
+    timed(pvm.PartialViewLearner, "act", "action selection")
+    timed(pvm.PartialViewLearner, "_update_statistics", "statistics update")
+    timed(pvm.PartialViewLearner, "_manage_views", "view management")
+    timed(HexapodModel, "step", "simulator")
+    try:
+        result = run("pv", seed, steps)
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+    out = {phase: round(t / steps * 1e6, 1) for phase, t in spent.items()}
+    out["total (loop)"] = round(result.seconds / steps * 1e6, 1)
+    return out
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    cpu = "unknown"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    versions = {}
+    for package in ("numpy", "ros-jazzy-rclpy", "mcap"):
+        try:
+            versions[package] = version(package)
+        except PackageNotFoundError:
+            versions[package] = "not installed"
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), **versions}
+
+
+def memory_values() -> dict[str, int]:
+    """Values stored with the paper's accounting."""
+    from pv_gait.experiments import memory_table
+
+    out = {}
+    for row in memory_table():
+        out[f"PV (K={row['n_irrelevant']})"] = row["pv_values"]
+        out[f"Q-learning table (K={row['n_irrelevant']})"] = row["qlearning_values"]
+    return out
+
+
+def markdown(r: dict[str, Any]) -> str:
+    """docs/benchmarks.md from the results."""
+    m = r["machine"]
+    lines = ["# Benchmarks", "", f"Generated by `pv-gait bench` (`make bench`) from `bench/results.json`.", "",
+             f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
+             f"ros-jazzy-rclpy {m['ros-jazzy-rclpy']}, mcap {m['mcap']}.", "",
+             f"## In-process loop (simulator + features + learner), {r['steps']} steps x {r['repeats']} interleaved repeats", "",
+             "| algorithm | median steps/s | min | max |", "|---|---:|---:|---:|"]
+    for alg, v in r["inprocess"].items():
+        lines.append(f"| {alg} | {v['median']:,.0f} | {v['min']:,.0f} | {v['max']:,.0f} |")
+    lines += ["", f"PV / Q-learning: {r['pv_over_qlearning']:.2f} (target: PV >= 10,000 steps/s and >= 0.5 of Q-learning).", "",
+              "## PV per-step cost by phase (us)", "", "| phase | us/step |", "|---|---:|"]
+    lines += [f"| {k} | {v} |" for k, v in r["pv_phases_us"].items()]
+    lines += ["", "## Memory (values stored, the paper's accounting)", "", "| learner | values |", "|---|---:|"]
+    lines += [f"| {k} | {v:,} |" for k, v in r["memory_values"].items()]
+    if "ros_loop" in r:
+        pp = r["ros_pingpong"]
+        lines += ["", "## ROS lockstep loop (three node processes)", "",
+                  f"Bare 2-process rclpy ping-pong in the same run: {pp['round_trips_per_s']:,.0f} round trips/s, "
+                  f"p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms.", "",
+                  "| case | steps/s | p50 ms | p99 ms | / ping-pong | peak RSS per node (MiB) |", "|---|---:|---:|---:|---:|---|"]
+        for case, v in r["ros_loop"].items():
+            rss = ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items())
+            lines.append(f"| {case} | {v['steps_per_s']:,.0f} | {v['p50_ms']:.2f} | {v['p99_ms']:.2f} | "
+                         f"{v['steps_per_s'] / pp['round_trips_per_s']:.2f} | {rss} |")
+    return "\n".join(lines) + "\n"
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``pv-gait bench``."""
-    results: dict = {"inprocess": bench_inprocess(args.steps, args.repeats), "steps": args.steps, "repeats": args.repeats}
+    results: dict = {"machine": machine(), "inprocess": bench_inprocess(args.steps, args.repeats),
+                     "steps": args.steps, "repeats": args.repeats}
     print(f"in-process loop (simulator + features + learner), {args.steps} steps x {args.repeats} repeats, interleaved:")
     for alg, r in results["inprocess"].items():
         print(f"  {alg:10s} median {r['median']:>9,.0f} steps/s  (min {r['min']:,.0f}, max {r['max']:,.0f})")
     ratio = results["inprocess"]["pv"]["median"] / results["inprocess"]["qlearning"]["median"]
     results["pv_over_qlearning"] = ratio
     print(f"  ratio PV / Q-learning: {ratio:.2f}")
+    results["pv_phases_us"] = bench_pv_phases(args.steps)
+    print("PV per-step cost by phase (us): " + ", ".join(f"{k} {v}" for k, v in results["pv_phases_us"].items()))
+    results["memory_values"] = memory_values()
+    print("values stored: " + ", ".join(f"{k} {v:,}" for k, v in results["memory_values"].items()))
     if args.ros_steps:
         from pv_gait.bringup import ros_environment
 
@@ -111,7 +233,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
         log_dir = Path(tempfile.mkdtemp(prefix="pv_gait_bench_"))
         results["ros_pingpong"] = bench_pingpong(args.ros_steps, env, log_dir)
-        results["ros_loop"] = {alg: bench_ros_loop(args.ros_steps, alg, env, log_dir) for alg in ("pv", "handcoded")}
+        results["ros_loop"] = {alg: bench_ros_loop(args.ros_steps, alg, env, log_dir / alg) for alg in ("pv", "handcoded")}
+        results["ros_loop"]["pv_recording"] = bench_ros_loop(args.ros_steps, "pv", env, log_dir / "pv_recording", record=True)
         pp = results["ros_pingpong"]
         print(f"ROS (3 node processes, lockstep, {args.ros_steps} steps; node logs in {log_dir}):")
         print(f"  bare 2-process rclpy ping-pong: {pp['round_trips_per_s']:,.0f} round trips/s, "
@@ -119,9 +242,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
         for alg, r in results["ros_loop"].items():
             print(f"  loop with {alg:9s}: {r['steps_per_s']:,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
                   f"({r['steps_per_s'] / pp['round_trips_per_s']:.2f} of the ping-pong rate)")
+        for alg, r in results["ros_loop"].items():
+            print(f"  peak RSS ({alg}): " + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
     if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
         print(f"wrote {args.json}")
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(results))
+        print(f"wrote {args.markdown}")
     return 0
 
 
@@ -136,4 +265,5 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
                    default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID of the ROS cases")
     p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--markdown", help="also write a markdown report (docs/benchmarks.md)")
     p.set_defaults(func=cmd_bench)
