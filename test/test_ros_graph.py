@@ -222,9 +222,10 @@ def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
     cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "1000000", "--quiet",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
     with _bringup(cmd) as proc:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
-            time.sleep(0.2)
+        learner_log = tmp_path / "logs" / "learner.log"
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not (learner_log.exists() and "ready" in learner_log.read_text()):
+            time.sleep(0.2)  # the learner starts last, once the robot and the recorder are up
         time.sleep(2.0)  # running
         children = _children(proc.pid)
         assert len(children) == 4  # simulator, feature detector, learner, recorder
