@@ -222,11 +222,14 @@ def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
     cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "1000000", "--quiet",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
     with _bringup(cmd) as proc:
-        learner_log = tmp_path / "logs" / "learner.log"
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not (learner_log.exists() and "ready" in learner_log.read_text()):
-            time.sleep(0.2)  # the learner starts last, once the robot and the recorder are up
-        time.sleep(2.0)  # running
+        ros = RosHarness()  # watch the run's own odometry: stop it only once it is really walking
+        steps: set[int] = set()
+        ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
+                                      lambda m: steps.add(contract.parse_odometry(m)[0]), contract.STEP_QOS)
+        try:
+            ros.spin_until(lambda: max(steps, default=0) >= 50, 120, "50 steps of the bringup run")
+        finally:
+            ros.close()
         children = _children(proc.pid)
         assert len(children) == 4  # simulator, feature detector, learner, recorder
         proc.send_signal(sig)
