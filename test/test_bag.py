@@ -303,3 +303,31 @@ def test_transitions_learned_from_a_bag_are_exactly_those_of_the_run(graph_run):
     for f, a, r, f2 in from_bag:  # learning without acting
         learner.learn(f, a, r, f2)
     assert learner.steps == len(from_bag) and learner.views_generated > 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_fuzzed_bags_give_a_clear_error_or_a_clean_prefix(recorded_bag, tmp_path_factory, data):
+    bag, _ = recorded_bag
+    good = (bag / "roundtrip_0.mcap").read_bytes()
+    mode = data.draw(st.sampled_from(["random", "flip"]))
+    if mode == "random":
+        blob = data.draw(st.binary(max_size=2048))
+    else:
+        blob = bytearray(good)
+        for pos in data.draw(st.lists(st.integers(0, len(good) - 1), min_size=1, max_size=6)):
+            blob[pos] ^= 1 << data.draw(st.integers(0, 7))
+        blob = bytes(blob)
+    work = tmp_path_factory.mktemp("fz")
+    (work / "f.mcap").write_bytes(blob)
+    try:
+        list(read_messages(work / "f.mcap"))
+    except BagError as exc:
+        assert "f.mcap" in str(exc)
+    report = recover(work / "f.mcap", work / "out")  # never raises on damage: it reports
+    original = _messages_in_file_order(bag / "roundtrip_0.mcap")
+    got = _messages_in_file_order(work / "out" / "out_0.mcap")
+    if mode == "flip":
+        # chunks are CRC-checked: a flipped chunk is dropped, never decoded into garbage
+        assert all(m in original for m in got)
+    assert sum(report.messages.values()) == len(got)

@@ -23,13 +23,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.reader import breakup_chunk, make_reader
+from mcap.reader import SeekingReader, breakup_chunk
 from mcap.stream_reader import StreamReader
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 ROSBAG2_VERSION = 9
+#: Largest MCAP record read (chunks here are 64 KiB; rosbag2's are at most a few MiB).
+RECORD_SIZE_LIMIT = 256 * 2**20
 ROS_DISTRO = "jazzy"
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
                "int32", "uint32", "int64", "uint64", "string", "wstring"}
@@ -258,12 +259,15 @@ def read_messages(path: "str | Path", topics: "set[str] | None" = None) -> Itera
     file = bag_file(path)
     try:
         with file.open("rb") as fh:
-            reader = make_reader(fh)
+            # CRCs checked and records capped in size, so damage is an error, never garbage
+            # or a huge allocation.
+            reader = SeekingReader(fh, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT)
             for schema, channel, message in reader.iter_messages(topics=list(topics) if topics else None,
                                                                  log_time_order=True):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.data, message.log_time)
-    except (McapError, OSError, ValueError, EOFError, KeyError) as exc:
-        raise BagError(f"cannot read {file}: {exc} (a bag cut short can be recovered: pv-gait bag recover)") from None
+    except Exception as exc:  # the container library raises many kinds on damaged input
+        raise BagError(f"cannot read {file}: {type(exc).__name__}: {exc} "
+                       "(a damaged or cut bag can be recovered: pv-gait bag recover)") from None
 
 
 # -- recovery ---------------------------------------------------------------------------
@@ -307,7 +311,7 @@ def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryR
             pending.append((channels[record.channel_id], record))
 
     with source.open("rb") as fh:
-        reader = StreamReader(fh, emit_chunks=True, validate_crcs=True)
+        reader = StreamReader(fh, emit_chunks=True, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT)
         try:
             for record in reader.records:
                 if isinstance(record, Chunk):
