@@ -279,23 +279,22 @@ def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph
 def test_transitions_learned_from_a_bag_are_exactly_those_of_the_run(graph_run):
     """Off-policy learning from a bag sees the very transitions the robot made (same seed in process)."""
     from pv_gait.learners import HandCodedGait
-    from pv_gait.seeding import spawn_rngs
-    from pv_gait.task import GaitTask
+
+    class Recording(HandCodedGait):
+        """The hand-coded rule, keeping every transition the in-process loop hands to learn()."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.seen: list = []
+
+        def learn(self, features, action, reward, next_features) -> None:
+            self.seen.append((features, action, reward, next_features))
 
     bag, _ = graph_run
     from_bag = load_run(bag).transitions()
-    rngs = spawn_rngs(3)
-    task, rule = GaitTask(rngs["robot"], rngs["features"]), HandCodedGait()
-    expected, f = [], task.observe()
-    for t in range(1500):
-        a = rule.act(f)
-        r, _ = task.step(a)
-        if task.is_reset_step(t):
-            f2 = task.reset()
-        else:
-            f2 = task.observe()
-            expected.append((f, a, r, f2))
-        f = f2
+    rule = Recording()
+    run("handcoded", 3, 1500, learner=rule)
+    expected = rule.seen
     assert len(from_bag) == len(expected) == 1500 - 7
     for (f, a, r, f2), (ef, ea, er, ef2) in zip(from_bag, expected):
         assert np.array_equal(f, ef) and a == ea and r == er and np.array_equal(f2, ef2)
