@@ -306,7 +306,7 @@ class PartialViewLearner:
         n1 = self.n_features
         # (Partial view elimination) generated views too similar to their components.
         # Only column a changed at this step, so refreshing column a of every
-        # generated slot keeps `similarity` exact.
+        # generated slot keeps what redundancy reads (`_judged`) exact.
         if self._n_views > n1:
             generated = slice(n1, None)
             self._refresh_similarity(generated, a)
