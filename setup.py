@@ -28,11 +28,16 @@ setup(
         "matplotlib>=3.7",  # figures of the experiments and bag analysis
         "tqdm>=4.60",  # progress bars of long runs
         "PyYAML>=6",  # parameter files in config/
+        "gymnasium>=1.0",  # the task as a standard RL environment (pv_gait/HexapodGait-v0)
     ],
     extras_require={
         # colcon: the suite builds the package the way a ROS workspace does;
         # rosbags: an independent rosbag2 reader checks the recorded bags.
         "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3", "rosbags>=0.10"],
+        # The learners people would pick instead, for `pv-gait compare` only.
+        # torch is pinned to the CPU build on disk; setuptools stays below 80
+        # because torch pulls in the newest one and colcon-core requires <80.
+        "peers": ["torch==2.13.0", "stable-baselines3>=2.3", "xcsf>=1.4", "setuptools<80"],
     },
     entry_points={
         "console_scripts": [

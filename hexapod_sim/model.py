@@ -21,9 +21,10 @@ N_ACTIONS = 2**N_LEGS
 TRIPOD_A = (1 << 0) | (1 << 4) | (1 << 2)
 TRIPOD_B = (1 << 3) | (1 << 1) | (1 << 5)
 
-_LEFT = (True, True, True, False, False, False)
+#: True for the left legs, in LEGS order.
+LEG_LEFT = (True, True, True, False, False, False)
 #: Row of each leg along the body: +1 front, 0 middle, -1 rear.
-_ROW = (1, 0, -1, 1, 0, -1)
+LEG_ROW = (1, 0, -1, 1, 0, -1)
 _EPS = 1e-9
 
 
@@ -88,8 +89,8 @@ def is_statically_stable(
     right: list[float] = []
     for j in range(N_LEGS):
         if support[j]:
-            foot_x = _ROW[j] * geometry.leg_pitch + positions[j]
-            (left if _LEFT[j] else right).append(foot_x)
+            foot_x = LEG_ROW[j] * geometry.leg_pitch + positions[j]
+            (left if LEG_LEFT[j] else right).append(foot_x)
     if not left or not right:
         return False
     return min(left) + min(right) < -_EPS and max(left) + max(right) > _EPS

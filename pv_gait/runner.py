@@ -1,8 +1,9 @@
 """The in-process control loop: one task, one learner, one seed.
 
-This is the code path every experiment, the benchmark and the Gymnasium
-environment's learners share: act, execute, learn, with the robot put in a
-new random posture after every ``reset_every`` steps. The step that ends an
+This is the code path every experiment and the benchmark share: act on the
+Gymnasium environment (:mod:`pv_gait.envs`), execute, learn, with the robot
+put in a new random posture after every ``reset_every`` steps (the
+environment's ``max_episode_steps``). The step that ends an
 episode is rewarded but not learned from: its outcome is replaced by the new
 posture (the ROS graph does the same, see docs/interfaces.md).
 """
@@ -13,12 +14,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import TimeLimit
 
 from hexapod_sim.model import N_ACTIONS
+from pv_gait.envs import HexapodGaitEnv
 from pv_gait.learners import HandCodedGait, Learner, PartialViewLearner, PVConfig, QConfig, QLearner
 from pv_gait.seeding import spawn_rngs
-from pv_gait.task import GaitTask, TaskConfig
+from pv_gait.task import TaskConfig
 
 #: Algorithm names accepted everywhere (CLI, experiments, ROS parameter).
 ALGORITHMS: tuple[str, ...] = ("pv", "qlearning", "handcoded")
@@ -61,6 +65,12 @@ class RunResult:
     """The learner in its final state."""
 
 
+def make_env(task_config: TaskConfig = TaskConfig()) -> gym.Env:
+    """The Gymnasium environment of ``task_config``: episodes of ``reset_every`` steps (endless if 0)."""
+    env: gym.Env = HexapodGaitEnv(task_config.n_irrelevant, task_config.irrelevant_rate)
+    return TimeLimit(env, task_config.reset_every) if task_config.reset_every else env
+
+
 def run(
     algorithm: str,
     seed: int,
@@ -80,29 +90,30 @@ def run(
     """
     if steps < 0:
         raise ValueError(f"steps must be >= 0, got {steps}")
-    rngs = spawn_rngs(seed)
-    task = GaitTask(rngs["robot"], rngs["features"], task_config)
+    env = make_env(task_config)
+    obs, _ = env.reset(seed=seed)
     if learner is None:
-        learner = make_learner(algorithm, task_config.n_irrelevant, rngs["learner"], pv_config, q_config)
+        learner = make_learner(algorithm, task_config.n_irrelevant, spawn_rngs(seed)["learner"], pv_config, q_config)
     rewards = np.empty(steps)
     actions = np.empty(steps, dtype=np.int64)
     vetoes = 0
-    features = task.observe()
+    features = obs.view(bool)  # the env's int8 0/1 vector, seen as the learners' bools (no copy)
     start = time.perf_counter()
     for t in range(steps):
         action = learner.act(features)
-        r, result = task.step(action)
-        if task.is_reset_step(t):
+        obs, r, _, truncated, info = env.step(action)
+        if truncated:
             # New posture: the learner never sees this step's outcome, so it
             # does not learn across a reset the action did not cause.
-            next_features = task.reset()
+            obs, _ = env.reset()
+            next_features = obs.view(bool)
         else:
-            next_features = task.observe()
+            next_features = obs.view(bool)
             if learn:
                 learner.learn(features, action, r, next_features)
         rewards[t] = r
         actions[t] = action
-        vetoes += result.vetoed
+        vetoes += info["vetoed"]
         features = next_features
         if on_progress is not None and ((t + 1) % progress_every == 0 or t + 1 == steps):
             done = t + 1
