@@ -76,6 +76,10 @@ class QLearner:
             return int(self.rng.integers(self.n_actions))
         return argmax_random_tie(row, self.rng)
 
+    def greedy(self, features: np.ndarray) -> int:
+        """The best-valued action of the situation, without exploration (for evaluation)."""
+        return argmax_random_tie(self._row(check_features(features, self.n_features)), self.rng)
+
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
         """Q(s, a) += alpha * (r + gamma * max_a' Q(s', a') - Q(s, a))."""
         a = check_action(action, self.n_actions)
