@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -163,6 +164,7 @@ class RunLog:
 
     odometry: dict[int, float] = field(default_factory=dict)
     vetoed: dict[int, bool] = field(default_factory=dict)
+    episode_starts: set[int] = field(default_factory=set)
     actions: dict[int, int] = field(default_factory=dict)
     reward_by_step: dict[int, float] = field(default_factory=dict)
     recording: bool = False
@@ -170,12 +172,18 @@ class RunLog:
     bag_parts: list[Path] = field(default_factory=list)
 
     def add_odometry(self, step: int, x: float) -> None:
+        if step in self.odometry:
+            return  # a re-send (same value) or a stale message: the first report of a step stands
         self.odometry[step] = x
         self._settle(step)
         self._settle(step + 1)
 
-    def add_stability(self, step: int, vetoed: bool) -> None:
+    def add_stability(self, step: int, vetoed: bool, episode_start: bool = False) -> None:
+        if step in self.vetoed:
+            return
         self.vetoed[step] = vetoed
+        if episode_start:
+            self.episode_starts.add(step)
         self._settle(step)
 
     def _settle(self, k: int) -> None:
@@ -225,7 +233,21 @@ def restart(proc: NodeProcess, log: "RunLog", max_restarts: int) -> None:
     proc.start()
 
 
-def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, env: dict[str, str]) -> RunLog:
+class WatchHook(Protocol):
+    """Something that runs inside the watcher: fault injection, memory sampling."""
+
+    def attach(self, node: Any) -> None:
+        """Called once with the watcher's rclpy node (to create publishers)."""
+
+    def on_diagnostics(self, msg: Any) -> None:
+        """Every /diagnostics message the watcher receives."""
+
+    def tick(self, log: "RunLog", processes: list[NodeProcess]) -> None:
+        """Called after every spin of the watcher's executor."""
+
+
+def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, env: dict[str, str],
+          hook: "WatchHook | None" = None) -> RunLog:
     """Subscribe to the graph, start it, and follow it until ``steps`` steps are done (or a node dies)."""
     os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
     import rclpy
@@ -253,23 +275,28 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
             report = contract.parse_stability(msg)
         except contract.ContractError:
             return
-        log.add_stability(report.step, report.vetoed)
+        log.add_stability(report.step, report.vetoed, report.episode_start)
 
     def on_diagnostics(msg) -> None:
         if any(status.name == RECORDER_STATUS for status in msg.status):
             log.recording = True
+        if hook is not None:
+            hook.on_diagnostics(msg)
 
     def on_command(msg) -> None:
         try:
             step, action = contract.parse_command(msg)
         except contract.ContractError:
             return
-        log.actions[step] = action
+        if step <= log.last_step + 1 and step not in log.actions:  # not a stale or future (injected) command
+            log.actions[step] = action
 
     subscription(node, contract.ODOMETRY, on_odom)
     subscription(node, contract.STABILITY, on_stability)
     subscription(node, contract.LEG_COMMANDS, on_command)
     subscription(node, contract.DIAGNOSTICS, on_diagnostics)
+    if hook is not None:
+        hook.attach(node)
     recording = any(p.name == "recorder" for p in processes)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -287,6 +314,8 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
                     recent = log.recent_mean(1000)
                     bar.update(done - bar.n)
                     bar.set_postfix(avg_reward="-" if recent is None else f"{recent:6.2f}")
+            if hook is not None:
+                hook.tick(log, processes)
             for proc in processes:
                 if not proc.alive:
                     restart(proc, log, args.max_restarts)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -102,7 +103,10 @@ def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
     out = []
     # Longest runs first so the pool does not wait on one straggler at the end.
     order = sorted(jobs, key=lambda j: {"xcs": 0, "ppo": 1, "dqn": 2}.get(j.learner, 3))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # A fresh process per run: torch and xcsf each bring an OpenMP runtime, and
+    # the two in one process crashed xcsf here (stack overflow in a worker).
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool:
         futures = [pool.submit(run_job, j) for j in order]
         for f in tqdm(as_completed(futures), total=len(futures), unit="run", disable=not progress):
             out.append(f.result())

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import os
 import sys
 from pathlib import Path
 from collections.abc import Callable
@@ -85,10 +86,11 @@ class LearnerNode(Node):
         self.resumed_from = 0
         if resume and self.checkpoint is not None and self.checkpoint.exists():
             self._resume(self.checkpoint)
-        self.monitor = InputMonitor(self)
-        self.parts: dict[int, StepParts] = {}
+        self.learned = self.resumed_from
         self.last: "Decision | None" = None
-        self.learned = 0
+        self.monitor = InputMonitor(self, extra=lambda: {
+            "learned": self.learned, "step": -1 if self.last is None else self.last.step, "pid": os.getpid()})
+        self.parts: dict[int, StepParts] = {}
         self.rewards: list[float] = []
 
         self.pub = publisher(self, contract.LEG_COMMANDS)

@@ -61,16 +61,21 @@ def declare(node: Node, name: str, default: Any, description: str,
 class InputMonitor:
     """Counts rejected inputs by reason, warns (throttled) and publishes a diagnostic status.
 
-    Nothing rejected is ever acted on; the node keeps running.
+    Nothing rejected is ever acted on; the node keeps running. The status is
+    also published every ``period_s`` (1 Hz, as diagnostic_updater does), so
+    a monitor always sees the current counts.
     """
 
-    def __init__(self, node: Node, period_s: float = 1.0) -> None:
+    def __init__(self, node: Node, period_s: float = 1.0,
+                 extra: "Callable[[], dict[str, object]] | None" = None) -> None:
         self.node = node
+        self._extra = extra  # more key/values for the status (e.g. the learner's progress)
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
         self._pub = publisher(node, contract.DIAGNOSTICS)
         self._period = period_s
         self._last_report = 0.0
+        node.create_timer(period_s, self.publish)
 
     def accept(self) -> None:
         """Count one valid input."""
@@ -94,7 +99,10 @@ class InputMonitor:
         total = sum(self.rejected.values())
         status.level = DiagnosticStatus.WARN if total else DiagnosticStatus.OK
         status.message = f"{total} rejected, {self.accepted} accepted"
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.rejected.items())]
+        status.values = [KeyValue(key="rejected", value=str(total)), KeyValue(key="accepted", value=str(self.accepted))]
+        if self._extra is not None:
+            status.values += [KeyValue(key=k, value=str(v)) for k, v in self._extra().items()]
+        status.values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.rejected.items())]
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [status]

@@ -1,0 +1,318 @@
+"""``pv-gait fault``: a fault campaign against the running node graph, with one summary.
+
+Runs the graph as ``pv-gait bringup`` does (lockstep, recording, restart
+policy) and, from inside the watcher:
+
+1. injects adversarial inputs on every topic a node consumes (wrong lengths,
+   unknown or duplicate names, NaN/inf, out-of-range angles, negative forces,
+   wrong feature layouts, malformed stability reports, stale and future
+   steps) and reads back, from each consumer's ``/diagnostics`` status, how
+   many it rejected;
+2. SIGKILLs the nodes one after the other at fixed steps; bringup restarts
+   them and the graph resynchronises;
+3. follows the learner's progress (its status carries the transitions it has
+   learned and its last step), so that every fault's cost in learned
+   transitions is measured: the gap between the transitions the robot
+   produced and those the learner holds.
+
+The summary: faults injected and survived, inputs tried and rejected, and the
+learned transitions lost per fault against what the checkpoint interval
+allows (a learner kill loses at most ``checkpoint_every``; any other fault
+loses nothing). Exit status 0 only if every claim holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait import bringup
+from pv_gait.bringup import NodeProcess, RunLog
+
+#: Which node consumes (and must reject) each input topic.
+CONSUMERS = {"joint_states": "feature_detector", "features": "learner", "odometry": "learner",
+             "stability": "learner", "leg_commands": "hexapod_sim"}
+#: Nodes killed in turn, the learner twice.
+KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner")
+
+
+def adversarial_inputs(step: int, n_irrelevant: int = 0) -> list[tuple[str, Any]]:
+    """(topic key, message) pairs that the consumer of each topic must reject at ``step``.
+
+    ``step`` is the current step of the graph: stale messages use step - 50,
+    future commands step + 1000; nothing here is valid for the current step.
+    """
+    from pv_gait.features import feature_names
+    from pv_gait.ros import contract
+
+    stale, future = max(0, step - 50), step + 1000
+    names = feature_names(n_irrelevant)
+    out: list[tuple[str, Any]] = []
+
+    def joints(mutate) -> Any:
+        msg = contract.joint_states_msg(step, np.zeros(6), np.zeros(6), np.full(6, 10.0 / 6))
+        mutate(msg)
+        return msg
+
+    def set_(attr: str, index: int, value: Any):
+        def mutate(msg: Any) -> None:
+            values = list(getattr(msg, attr))
+            values[index] = value
+            setattr(msg, attr, values)
+        return mutate
+
+    out += [("joint_states", joints(lambda m: setattr(m, "position", list(m.position)[:-1]))),  # 12 names, 11 positions
+            ("joint_states", joints(set_("name", 0, "L4_alpha"))),  # unknown joint
+            ("joint_states", joints(set_("name", 1, "L1_alpha"))),  # duplicate joint
+            ("joint_states", joints(set_("position", 2, float("nan")))),
+            ("joint_states", joints(set_("position", 3, 2.0))),  # swing angle beyond the joint limit
+            ("joint_states", joints(set_("effort", 8, -5.0))),  # negative foot force
+            ("joint_states", contract.joint_states_msg(stale, np.zeros(6), np.zeros(6), np.full(6, 10.0 / 6)))]
+
+    def features(mutate=None, at: int = step, layout: "tuple[str, ...]" = names) -> Any:
+        msg = contract.features_msg(at, layout, np.zeros(len(layout), dtype=bool))
+        if mutate is not None:
+            mutate(msg)
+        return msg
+
+    out += [("features", features(layout=feature_names(n_irrelevant + 3))),  # layout of another configuration
+            ("features", features(set_("position", 0, 0.5))),
+            ("features", features(set_("position", 5, float("inf")))),
+            ("features", features(lambda m: setattr(m, "position", list(m.position)[:-2]))),
+            ("features", features(at=stale))]
+    bad_odom = contract.odometry_msg(step, 0.0)
+    bad_odom.pose.pose.position.x = float("nan")
+    out += [("odometry", bad_odom), ("odometry", contract.odometry_msg(stale, 0.0))]
+    no_status = contract.stability_msg(step, False)
+    no_status.status = []
+    bad_flag = contract.stability_msg(step, False)
+    bad_flag.status[0].values[1].value = "maybe"
+    wrong_step = contract.stability_msg(step, False)
+    wrong_step.status[0].values[0].value = str(step + 1)
+    out += [("stability", no_status), ("stability", bad_flag), ("stability", wrong_step),
+            ("stability", contract.stability_msg(stale, False))]
+
+    def command(mutate=None, at: int = step) -> Any:
+        msg = contract.command_msg(at, 0)
+        if mutate is not None:
+            mutate(msg)
+        return msg
+
+    out += [("leg_commands", command(set_("name", 0, "L4"))),
+            ("leg_commands", command(set_("position", 1, 2.0))),
+            ("leg_commands", command(set_("position", 2, float("nan")))),
+            ("leg_commands", command(lambda m: (setattr(m, "name", list(m.name)[:5]), setattr(m, "position", list(m.position)[:5])))),
+            ("leg_commands", command(at=stale)),
+            ("leg_commands", command(at=future))]
+    return out
+
+
+@dataclass
+class Fault:
+    """One SIGKILL and what it cost."""
+
+    node: str
+    step: int
+    gap_before: "int | None" = None
+    gap_after: "int | None" = None
+    survived: bool = False
+
+    @property
+    def lost(self) -> "int | None":
+        if self.gap_before is None or self.gap_after is None:
+            return None
+        return self.gap_after - self.gap_before
+
+
+@dataclass
+class Campaign:
+    """The watcher hook that injects inputs and faults and measures their cost."""
+
+    inject_at: int
+    kill_steps: list[tuple[int, str]]
+    repeats: int
+    n_irrelevant: int = 0
+    node: Any = None
+    publishers: dict[str, Any] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
+    progress: list[tuple[float, int, int, int]] = field(default_factory=list)  # (time, pid, learned, step)
+    tried: dict[str, int] = field(default_factory=dict)
+    baseline: "dict[str, int] | None" = None
+    rejected_by_injection: "dict[str, int] | None" = None
+    injected_time: float = 0.0
+    faults: list[Fault] = field(default_factory=list)
+    phase: str = "warmup"
+
+    def attach(self, node: Any) -> None:
+        from pv_gait.ros import contract
+        from pv_gait.ros.node_support import publisher
+
+        self.node = node
+        topics = {"joint_states": contract.JOINT_STATES, "features": contract.FEATURES, "odometry": contract.ODOMETRY,
+                  "stability": contract.STABILITY, "leg_commands": contract.LEG_COMMANDS}
+        self.publishers = {key: publisher(node, topic) for key, topic in topics.items()}
+
+    def on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if not status.name.endswith(": inputs"):
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            name = status.name[: -len(": inputs")]
+            self.rejected[name] = int(values.get("rejected", 0))
+            if name == "learner" and "learned" in values:
+                self.progress.append((time.monotonic(), int(values["pid"]), int(values["learned"]), int(values["step"])))
+
+    def tick(self, log: RunLog, processes: list[NodeProcess]) -> None:
+        now = time.monotonic()
+        if self.phase == "warmup" and log.last_step >= self.inject_at and set(CONSUMERS.values()) <= set(self.rejected):
+            self.baseline = dict(self.rejected)
+            for _ in range(self.repeats):
+                for key, msg in adversarial_inputs(log.last_step, self.n_irrelevant):
+                    self.publishers[key].publish(msg)
+                    self.tried[key] = self.tried.get(key, 0) + 1
+            self.injected_time, self.phase = now, "settle"
+        elif self.phase == "settle" and now - self.injected_time > 3.0:  # three status periods
+            self.rejected_by_injection = {n: self.rejected.get(n, 0) - self.baseline.get(n, 0) for n in set(CONSUMERS.values())}
+            self.phase = "kills"
+        elif self.phase == "kills":
+            done = {(f.step, f.node) for f in self.faults}
+            for step, name in self.kill_steps:
+                if (step, name) not in done and log.last_step >= step:
+                    proc = next(p for p in processes if p.name == name)
+                    if proc.alive:
+                        self.faults.append(Fault(name, log.last_step, gap_before=self.gap(log, before=now)))
+                        proc.proc.kill()
+                        proc.proc.wait(10)
+                    break
+
+    def gap(self, log: RunLog, before: "float | None" = None, after: "float | None" = None) -> "int | None":
+        """Transitions the robot produced up to the learner's reported step, minus those it holds
+        (from the last learner status before ``before`` or the first after ``after``)."""
+        samples = [s for s in self.progress if (before is None or s[0] <= before) and (after is None or s[0] >= after)
+                   and s[3] >= 0]
+        if not samples:
+            return None
+        _, _, learned, step = samples[-1] if after is None else samples[0]
+        return learnable(log, step) - learned
+
+
+def learnable(log: RunLog, up_to: int) -> int:
+    """Transitions k-1 -> k with k <= ``up_to`` that the robot produced inside one episode."""
+    return sum(1 for k in log.odometry if 1 <= k <= up_to and k - 1 in log.odometry and k not in log.episode_starts)
+
+
+def run_campaign(args: argparse.Namespace) -> int:
+    """Run the graph with the campaign and print the summary; 0 if every claim holds."""
+    from pv_gait.params import config_dir, load_params
+    from pv_gait.persistence import load_checkpoint
+
+    params_file = Path(args.params_file) if args.params_file else config_dir() / "paper.yaml"
+    params = load_params(params_file)
+    env = bringup.ros_environment(args.domain_id)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    log_dir = Path(args.log_dir or Path(".ros") / "fault" / stamp)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    bag = Path(args.runs_dir) / f"fault-{stamp}"
+    processes = bringup.graph_processes(params_file, params.seed, params.algorithm, args.steps, "lockstep", env, log_dir, bag)
+    learner = next(p for p in processes if p.name == "learner")
+    learner.argv += ["-p", f"checkpoint_every:={args.checkpoint_every}"]
+    span = args.steps - args.inject_at
+    kill_steps = [(args.inject_at + span * (i + 1) // (len(KILL_ORDER) + 1), name) for i, name in enumerate(KILL_ORDER)]
+    campaign = Campaign(args.inject_at, kill_steps, args.repeats, params.task.n_irrelevant)
+    args.max_restarts = max(args.max_restarts, KILL_ORDER.count("learner"))
+    print(f"pv-gait fault: {args.steps} lockstep steps, checkpoint every {args.checkpoint_every}, inputs at step "
+          f"{args.inject_at}, kills at " + ", ".join(f"{n}@{s}" for s, n in kill_steps) + f"; logs in {log_dir}")
+    try:
+        log = bringup.watch(args, processes, args.steps, env, hook=campaign)
+        time.sleep(1.5)  # the learner answers the last step before it is stopped
+    finally:
+        codes = bringup.stop_graph(processes)
+    _, extra = load_checkpoint(log_dir / "learner.npz")
+    final_gap = learnable(log, int(extra["step"])) - int(extra["learned"])
+    for i, fault in enumerate(campaign.faults):
+        proc = next(p for p in processes if p.name == fault.node)
+        following = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step
+        fault.survived = proc.restarts >= 1 and following - fault.step >= 100
+        # the first learner status that is at least 2 s after the kill (the node restarted and resynchronised)
+        t_kill = next(t for t, *_ in campaign.progress if t >= 0) if False else None
+        del t_kill
+    _measure_after(campaign, log)
+    return _print_summary(args, campaign, log, final_gap, codes, bag)
+
+
+def _measure_after(campaign: Campaign, log: RunLog) -> None:
+    """Gap after each fault: from the last learner status before the next fault (or the end)."""
+    kill_times = [t for t in _kill_times(campaign)]
+    for i, fault in enumerate(campaign.faults):
+        end = kill_times[i + 1] if i + 1 < len(kill_times) else None
+        fault.gap_after = campaign.gap(log, before=end)
+
+
+def _kill_times(campaign: Campaign) -> list[float]:
+    """When each fault happened, from the learner statuses (the first one after the fault's step)."""
+    times = []
+    for fault in campaign.faults:
+        t = next((s[0] for s in campaign.progress if s[3] >= fault.step), float("inf"))
+        times.append(t)
+    return times
+
+
+def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, final_gap: int,
+                   codes: dict[str, "int | None"], bag: Path) -> int:
+    from pv_gait.bag.rosbag import BagError, read_messages, recover
+
+    ok = True
+    print(f"steps: {log.last_step}; learned transitions missing at the end: {final_gap}")
+    survived = sum(f.survived for f in campaign.faults)
+    print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
+    ok &= survived == len(campaign.faults) == len(KILL_ORDER)
+    allowed_total = 0
+    for f in campaign.faults:
+        allowed = args.checkpoint_every if f.node == "learner" else 0
+        allowed_total += allowed
+        within = f.lost is not None and f.lost <= allowed
+        ok &= within
+        print(f"  {f.node:>16} killed at step {f.step:>6}: learned transitions lost {f.lost} "
+              f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'})")
+    tried = sum(campaign.tried.values())
+    rejected = campaign.rejected_by_injection or {}
+    expected = {node: sum(n for key, n in campaign.tried.items() if CONSUMERS[key] == node) for node in set(CONSUMERS.values())}
+    print(f"inputs tried: {tried}; rejected: {sum(rejected.values())}; acted on: {tried - sum(rejected.values())}")
+    for node in sorted(expected):
+        print(f"  {node:>16}: tried {expected[node]}, rejected {rejected.get(node, 0)}")
+        ok &= rejected.get(node, 0) == expected[node]
+    print(f"steps lost: {final_gap} learned transitions in all; allowed by the checkpoint interval: {allowed_total} "
+          f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}); "
+          f"{'ok' if final_gap <= allowed_total else 'EXCEEDED'}")
+    ok &= final_gap <= allowed_total
+    parts = sorted(bag.parent.glob(bag.name + "*"))
+    steps_in_bags: set[int] = set()
+    for part in parts:
+        try:
+            if not (part / "metadata.yaml").exists():
+                recover(part)
+                part = part.with_name(part.name + ".recovered") if part.with_name(part.name + ".recovered").exists() else part
+            for topic, _, stamp_ns in _odometry_stamps(read_messages(part)):
+                steps_in_bags.add(stamp_ns)
+        except (BagError, OSError) as exc:
+            print(f"  bag part {part}: unreadable ({exc})")
+            ok = False
+    missing = set(log.odometry) - steps_in_bags
+    print(f"bag: {len(parts)} parts under {bag.parent}, {len(steps_in_bags)} of {len(log.odometry)} steps recorded "
+          f"({len(missing)} missed while the recorder was down)")
+    print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
+    return 0 if ok else 1
+
+
+def _odometry_stamps(messages: Any):
+    from pv_gait.ros import contract
+
+    for m in messages:
+        if m.topic == contract.ODOMETRY:
+            yield m.topic, None, m.log_time_ns
