@@ -145,7 +145,14 @@ def _xcs(params: dict[str, Any], seed: int, k: int, steps: int) -> PeerRun:
     memory = {"values": int(xcs.pset_size()) * (n_features + 4), "classifiers": int(xcs.pset_size())}
 
     def policy(obs: np.ndarray) -> int:
-        return int(xcs.decision(obs.astype(np.float64), False))
+        # A step of its own (match set built and cleared), learning nothing:
+        # decision() calls without init_step/end_step overflow xcsf's stack.
+        xcs.init_step()
+        action = int(xcs.decision(obs.astype(np.float64), False))
+        xcs.end_step()
+        return action
+
+    xcs.init_trial()
 
     return PeerRun(rewards, seconds, memory, policy)
 
