@@ -349,6 +349,25 @@ def summarise(log: RunLog, window: int) -> list[str]:
             "gait over the last window (legs stepping together): " + (", ".join(f"{n} {s:.0%}" for n, s in pattern) or "none")]
 
 
+def finish_bag_parts(parts: list[Path]) -> list[tuple[str, "Path | None"]]:
+    """For each bag part of a run: a report line and the readable bag (recovered if it was interrupted)."""
+    from pv_gait.bag.rosbag import BagError, recover
+
+    out: list[tuple[str, "Path | None"]] = []
+    for part in dict.fromkeys(parts):
+        if (part / "metadata.yaml").exists():
+            out.append((f"bag: {part} (finalised)", part))
+        elif part.exists():
+            try:
+                report = recover(part)
+                out.append((f"bag: {part} (interrupted; recovered into {report.output}: "
+                            f"{sum(report.messages.values())} messages, {report.bytes_total - report.bytes_used} bytes lost)",
+                            report.output))
+            except (BagError, OSError) as exc:
+                out.append((f"bag: {part} (interrupted, not recoverable: {exc})", None))
+    return out
+
+
 def cmd_bringup(args: argparse.Namespace) -> int:
     """``pv-gait bringup``."""
     params_file = Path(args.params_file) if args.params_file else config_dir() / "paper.yaml"
@@ -381,19 +400,8 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     if log is not None:
         print("faults: " + ("; ".join(log.events) if log.events else "none"))
     if bag is not None:
-        parts = (log.bag_parts if log is not None else []) + [bag_part(processes)]
-        for part in dict.fromkeys(parts):
-            if (part / "metadata.yaml").exists():
-                print(f"bag: {part} (finalised)")
-            elif part.exists():
-                from pv_gait.bag.rosbag import BagError, recover
-
-                try:
-                    report = recover(part)
-                    print(f"bag: {part} (interrupted; recovered into {report.output}: "
-                          f"{sum(report.messages.values())} messages, {report.bytes_total - report.bytes_used} bytes lost)")
-                except (BagError, OSError) as exc:
-                    print(f"bag: {part} (interrupted, not recoverable: {exc})")
+        for line, _ in finish_bag_parts((log.bag_parts if log is not None else []) + [bag_part(processes)]):
+            print(line)
     if bad:
         status = status or 1
     return status

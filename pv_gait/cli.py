@@ -118,13 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument("--top", type=_positive_int, default=20, help="views to print (default 20)")
     inspect.set_defaults(func=cmd_inspect)
 
-    from pv_gait import bench, bringup, compare, experiments, soak
+    from pv_gait import bench, bringup, compare, experiments, faults, soak
     from pv_gait.bag import cli as bag_cli
     from pv_gait.bag import replay
 
     experiments.add_parser(sub)
     bench.add_parser(sub)
     compare.add_parser(sub)
+    faults.add_parser(sub)
     bringup.add_parser(sub)
     bag_cli.add_parsers(sub)
     replay.add_parser(sub)

@@ -24,6 +24,7 @@ loses nothing). Exit status 0 only if every claim holds.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,7 +118,9 @@ class Fault:
     """One SIGKILL and what it cost."""
 
     node: str
+    scheduled: int
     step: int
+    time: float
     gap_before: "int | None" = None
     gap_after: "int | None" = None
     survived: bool = False
@@ -180,12 +183,12 @@ class Campaign:
             self.rejected_by_injection = {n: self.rejected.get(n, 0) - self.baseline.get(n, 0) for n in set(CONSUMERS.values())}
             self.phase = "kills"
         elif self.phase == "kills":
-            done = {(f.step, f.node) for f in self.faults}
+            done = {(f.scheduled, f.node) for f in self.faults}
             for step, name in self.kill_steps:
                 if (step, name) not in done and log.last_step >= step:
                     proc = next(p for p in processes if p.name == name)
                     if proc.alive:
-                        self.faults.append(Fault(name, log.last_step, gap_before=self.gap(log, before=now)))
+                        self.faults.append(Fault(name, step, log.last_step, now, gap_before=self.gap(log, before=now)))
                         proc.proc.kill()
                         proc.proc.wait(10)
                     break
@@ -232,42 +235,28 @@ def run_campaign(args: argparse.Namespace) -> int:
         time.sleep(1.5)  # the learner answers the last step before it is stopped
     finally:
         codes = bringup.stop_graph(processes)
-    _, extra = load_checkpoint(log_dir / "learner.npz")
+    _, extra = load_checkpoint(log_dir / "learner.npz")  # saved by the learner at shutdown
     final_gap = learnable(log, int(extra["step"])) - int(extra["learned"])
+    kill_times = _kill_times(campaign)
     for i, fault in enumerate(campaign.faults):
         proc = next(p for p in processes if p.name == fault.node)
         following = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step
         fault.survived = proc.restarts >= 1 and following - fault.step >= 100
-        # the first learner status that is at least 2 s after the kill (the node restarted and resynchronised)
-        t_kill = next(t for t, *_ in campaign.progress if t >= 0) if False else None
-        del t_kill
-    _measure_after(campaign, log)
-    return _print_summary(args, campaign, log, final_gap, codes, bag)
-
-
-def _measure_after(campaign: Campaign, log: RunLog) -> None:
-    """Gap after each fault: from the last learner status before the next fault (or the end)."""
-    kill_times = [t for t in _kill_times(campaign)]
-    for i, fault in enumerate(campaign.faults):
-        end = kill_times[i + 1] if i + 1 < len(kill_times) else None
-        fault.gap_after = campaign.gap(log, before=end)
+        # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
+        fault.gap_after = campaign.gap(log, before=kill_times[i + 1]) if i + 1 < len(kill_times) else final_gap
+    parts = bringup.finish_bag_parts(log.bag_parts + [bringup.bag_part(processes)])
+    return _print_summary(args, campaign, log, final_gap, codes, parts)
 
 
 def _kill_times(campaign: Campaign) -> list[float]:
-    """When each fault happened, from the learner statuses (the first one after the fault's step)."""
-    times = []
-    for fault in campaign.faults:
-        t = next((s[0] for s in campaign.progress if s[3] >= fault.step), float("inf"))
-        times.append(t)
-    return times
+    """When each fault happened (monotonic time of the kill)."""
+    return [f.time for f in campaign.faults]
 
 
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, final_gap: int,
-                   codes: dict[str, "int | None"], bag: Path) -> int:
-    from pv_gait.bag.rosbag import BagError, read_messages, recover
-
+                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]]) -> int:
     ok = True
-    print(f"steps: {log.last_step}; learned transitions missing at the end: {final_gap}")
+    print(f"steps: {log.last_step}")
     survived = sum(f.survived for f in campaign.faults)
     print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
     ok &= survived == len(campaign.faults) == len(KILL_ORDER)
@@ -277,8 +266,13 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
         allowed_total += allowed
         within = f.lost is not None and f.lost <= allowed
         ok &= within
+        note = ""
+        if f.node == "learner" and f.gap_before is not None:
+            # learned at the kill, as the robot's record says; the checkpoint before it was a multiple of the interval
+            since = (learnable(log, f.step) - f.gap_before) % args.checkpoint_every
+            note = f"; the kill came {since} transitions after the last checkpoint"
         print(f"  {f.node:>16} killed at step {f.step:>6}: learned transitions lost {f.lost} "
-              f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'})")
+              f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'}{note})")
     tried = sum(campaign.tried.values())
     rejected = campaign.rejected_by_injection or {}
     expected = {node: sum(n for key, n in campaign.tried.items() if CONSUMERS[key] == node) for node in set(CONSUMERS.values())}
@@ -290,29 +284,54 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
           f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}); "
           f"{'ok' if final_gap <= allowed_total else 'EXCEEDED'}")
     ok &= final_gap <= allowed_total
-    parts = sorted(bag.parent.glob(bag.name + "*"))
-    steps_in_bags: set[int] = set()
-    for part in parts:
-        try:
-            if not (part / "metadata.yaml").exists():
-                recover(part)
-                part = part.with_name(part.name + ".recovered") if part.with_name(part.name + ".recovered").exists() else part
-            for topic, _, stamp_ns in _odometry_stamps(read_messages(part)):
-                steps_in_bags.add(stamp_ns)
-        except (BagError, OSError) as exc:
-            print(f"  bag part {part}: unreadable ({exc})")
+    recorded: set[int] = set()
+    for line, readable in parts:
+        print(line)
+        if readable is None:
             ok = False
-    missing = set(log.odometry) - steps_in_bags
-    print(f"bag: {len(parts)} parts under {bag.parent}, {len(steps_in_bags)} of {len(log.odometry)} steps recorded "
-          f"({len(missing)} missed while the recorder was down)")
+        else:
+            recorded |= _recorded_steps(readable)
+    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded "
+          f"({len(set(log.odometry) - recorded)} published while the recorder was down)")
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
     return 0 if ok else 1
 
 
-def _odometry_stamps(messages: Any):
+def _recorded_steps(bag: Path) -> set[int]:
+    """Steps whose odometry is in a bag."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    from pv_gait.bag.rosbag import read_messages
     from pv_gait.ros import contract
 
-    for m in messages:
-        if m.topic == contract.ODOMETRY:
-            yield m.topic, None, m.log_time_ns
+    return {contract.stamp_step(deserialize_message(m.data, Odometry).header.stamp)
+            for m in read_messages(bag, {contract.ODOMETRY})}
+
+
+def cmd_fault(args: argparse.Namespace) -> int:
+    """``pv-gait fault``."""
+    if args.inject_at >= args.steps // 2:
+        raise ValueError("--inject-at must be well before the end (less than half of --steps)")
+    return run_campaign(args)
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``fault`` on the pv-gait command line."""
+    from pv_gait.cli import _positive_int
+
+    p = sub.add_parser("fault", help="fault campaign on the node graph: bad inputs, SIGKILLs, what each cost")
+    p.add_argument("--steps", type=_positive_int, default=20000, help="lockstep steps (default 20000)")
+    p.add_argument("--checkpoint-every", type=_positive_int, default=500, help="learner checkpoint interval (default 500)")
+    p.add_argument("--inject-at", type=_positive_int, default=1500, help="step of the bad-input injection (default 1500)")
+    p.add_argument("--repeats", type=_positive_int, default=10, help="copies of each bad input (default 10)")
+    p.add_argument("--params-file", help="ROS 2 parameter file (default: config/paper.yaml)")
+    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
+                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    p.add_argument("--stall-timeout", type=float, default=60.0, help="give up after this many seconds without progress")
+    p.add_argument("--max-restarts", type=_positive_int, default=3, help="restarts allowed per node (default 3)")
+    p.add_argument("--log-dir", help="node logs (default .ros/fault/<time>)")
+    p.add_argument("--runs-dir", default="runs", help="where the bag goes (default runs/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_fault)
