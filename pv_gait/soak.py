@@ -1,9 +1,11 @@
-"""``pv-gait soak``: one long in-process run, watching memory and the view cap.
+"""``pv-gait soak``: one long run, watching memory, stalls and the view cap.
 
-Runs the PV learner for many steps in chunks, and after each chunk records
-the resident set size of this process and the number of views; prints the
-figures and whether memory stayed flat after warm-up (growth below 5% over
-the second half) and the view count never exceeded mu.
+In process (default): the PV learner for many steps in chunks; after each
+chunk the resident set size of this process and the number of views.
+``--ros``: the node graph in lockstep (as ``pv-gait bringup``, recording),
+sampling every node process's RSS every ``--chunk`` steps and the longest
+pause between two steps. Both print the figures and whether memory stayed
+flat after warm-up (growth below 5% over the second half).
 """
 
 from __future__ import annotations
@@ -11,16 +13,54 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 from pv_gait.runner import make_learner, run
 from pv_gait.seeding import spawn_rngs
 
 
-def rss_mb() -> float:
-    """Resident set size of this process in MiB (Linux /proc)."""
-    with open("/proc/self/statm") as fh:
+def rss_mb(pid: "int | str" = "self") -> float:
+    """Resident set size of a process (this one by default) in MiB (Linux /proc)."""
+    with open(f"/proc/{pid}/statm") as fh:
         pages = int(fh.read().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def growth(values: list[float]) -> float:
+    """Relative change over the second half of a series of samples."""
+    half = values[len(values) // 2:]
+    return (half[-1] - half[0]) / half[0] if len(half) > 1 and half[0] else 0.0
+
+
+@dataclass
+class MemorySampler:
+    """Watcher hook: every node's RSS every ``every`` steps, and the longest pause between steps."""
+
+    every: int
+    samples: list[tuple[int, float, dict[str, float]]] = field(default_factory=list)
+    longest_pause: float = 0.0
+    _last_step: int = -1
+    _last_change: float = 0.0
+    _start: float = 0.0
+
+    def attach(self, node: Any) -> None:
+        self._start = self._last_change = time.monotonic()
+
+    def on_diagnostics(self, msg: Any) -> None:
+        pass
+
+    def tick(self, log: Any, processes: list[Any]) -> None:
+        now = time.monotonic()
+        if log.last_step != self._last_step:
+            if self._last_step >= 1:  # from the first executed command on (start-up is not a stall)
+                self.longest_pause = max(self.longest_pause, now - self._last_change)
+            self._last_step, self._last_change = log.last_step, now
+            if log.last_step >= (len(self.samples) + 1) * self.every:
+                rss = {p.name: rss_mb(p.proc.pid) for p in processes if p.alive}
+                rss["watcher"] = rss_mb()
+                self.samples.append((log.last_step, now - self._start, rss))
 
 
 def soak(steps: int, chunk: int, seed: int = 0) -> dict:
@@ -34,15 +74,58 @@ def soak(steps: int, chunk: int, seed: int = 0) -> dict:
         done += n
         max_views = max(max_views, learner.n_views)
         samples.append((done, rss_mb(), learner.n_views, float(result.rewards.mean())))
-    half = [s[1] for s in samples[len(samples) // 2:]]
-    growth = (half[-1] - half[0]) / half[0] if half else 0.0
+    g = growth([s[1] for s in samples])
     return {"steps": done, "seconds": time.perf_counter() - start, "samples": samples, "max_views": max_views,
-            "mu": learner.config.mu, "rss_growth_second_half": growth,
-            "flat": growth < 0.05, "views_within_cap": max_views <= learner.config.mu}
+            "mu": learner.config.mu, "rss_growth_second_half": g,
+            "flat": g < 0.05, "views_within_cap": max_views <= learner.config.mu}
+
+
+def ros_soak(args: argparse.Namespace) -> int:
+    """The node graph for ``args.steps`` lockstep steps with memory samples; 0 if memory stayed flat."""
+    from pv_gait import bringup
+    from pv_gait.params import config_dir, load_params
+
+    params_file = config_dir() / "paper.yaml"
+    params = load_params(params_file)
+    env = bringup.ros_environment(args.domain_id)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    log_dir = Path(".ros") / "soak" / stamp
+    log_dir.mkdir(parents=True, exist_ok=True)
+    bag = Path(args.runs_dir) / f"soak-{stamp}"
+    processes = bringup.graph_processes(params_file, args.seed, params.algorithm, args.steps, "lockstep", env, log_dir, bag)
+    sampler = MemorySampler(args.chunk)
+    args.max_restarts, args.stall_timeout = 0, 60.0  # a soak must not need a restart
+    try:
+        log = bringup.watch(args, processes, args.steps, env, hook=sampler)
+    finally:
+        codes = bringup.stop_graph(processes)
+    names = list(sampler.samples[0][2]) if sampler.samples else []
+    print("     step   seconds  " + "  ".join(f"{n:>16}" for n in names) + "   (RSS, MiB)")
+    for step, seconds, rss in sampler.samples:
+        print(f"  {step:>7,} {seconds:>9.0f}  " + "  ".join(f"{rss.get(n, float('nan')):>16.1f}" for n in names))
+    flat = True
+    for n in names:
+        g = growth([rss[n] for _, _, rss in sampler.samples if n in rss])
+        flat &= g < 0.05
+        print(f"  {n}: RSS growth over the second half {g:+.1%}")
+    first, last = (sampler.samples[0], sampler.samples[-1]) if sampler.samples else ((0, 0.0, {}), (0, float("nan"), {}))
+    rate = (last[0] - first[0]) / (last[1] - first[1]) if last[1] > first[1] else float("nan")
+    for line in bringup.summarise(log, 1000):
+        print(line)
+    for line, _ in bringup.finish_bag_parts([bag]):
+        print(line)
+    print(f"{log.last_step:,} steps in {last[1]:.0f} s ({rate:.0f} steps/s between the first and last sample); longest pause between "
+          f"two steps {sampler.longest_pause:.2f} s; restarts: {sum(p.restarts for p in processes)}; "
+          f"memory {'flat' if flat else 'GROWING'}; exit codes " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    return 0 if flat and log.last_step >= args.steps else 1
 
 
 def cmd_soak(args: argparse.Namespace) -> int:
     """``pv-gait soak``."""
+    args.steps = args.steps or (100_000 if args.ros else 1_000_000)
+    args.chunk = args.chunk or (5_000 if args.ros else 50_000)
+    if args.ros:
+        return ros_soak(args)
     r = soak(args.steps, args.chunk, args.seed)
     for done, rss, views, reward in r["samples"]:
         print(f"  step {done:>9,}: RSS {rss:7.1f} MiB, {views} views, average reward of the chunk {reward:6.2f}")
@@ -56,8 +139,13 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     """Register ``soak`` on the pv-gait command line."""
     from pv_gait.cli import _nonnegative_int, _positive_int
 
-    p = sub.add_parser("soak", help="long in-process PV run: memory stays flat, views stay within mu")
-    p.add_argument("--steps", type=_positive_int, default=1_000_000, help="steps (default 1,000,000)")
-    p.add_argument("--chunk", type=_positive_int, default=50_000, help="steps between samples (default 50,000)")
+    p = sub.add_parser("soak", help="long PV run (in process, or --ros through the node graph): memory stays flat")
+    p.add_argument("--ros", action="store_true", help="soak the node graph (lockstep, recording) instead")
+    p.add_argument("--steps", type=_positive_int, default=None, help="steps (default 1,000,000; with --ros 100,000)")
+    p.add_argument("--chunk", type=_positive_int, default=None, help="steps between samples (default 50,000; with --ros 5,000)")
     p.add_argument("--seed", type=_nonnegative_int, default=0)
+    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
+                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (with --ros)")
+    p.add_argument("--runs-dir", default="runs", help="where the --ros bag goes (default runs/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (with --ros)")
     p.set_defaults(func=cmd_soak)
