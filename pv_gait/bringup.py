@@ -305,7 +305,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     try:
         start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05),
                     lambda: 0 in log.odometry and 0 in log.vetoed and (log.recording or not recording))
-        while log.last_step < steps:
+        while log.last_step < steps or log.last_step not in log.vetoed:  # the last step's report too
             executor.spin_once(timeout_sec=0.05)
             done = log.last_step
             if done != last_seen:

@@ -38,6 +38,10 @@ from pv_gait.bringup import NodeProcess, RunLog
 #: Which node consumes (and must reject) each input topic.
 CONSUMERS = {"joint_states": "feature_detector", "features": "learner", "odometry": "learner",
              "stability": "learner", "leg_commands": "hexapod_sim"}
+#: Steps the graph must go on after a fault before the next one.
+RECOVERY_STEPS = 200
+#: Steps between two kills at least.
+KILL_SPACING = 300
 #: Nodes killed in turn, the learner twice.
 KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner")
 
@@ -121,15 +125,24 @@ class Fault:
     scheduled: int
     step: int
     time: float
-    gap_before: "int | None" = None
-    gap_after: "int | None" = None
+    before: "tuple[int, int] | None" = None
+    """(learned, step) of the learner's last status before the kill."""
+    after: "tuple[int, int] | None" = None
+    """(learned, step) just before the next fault, or at the end of the run."""
     survived: bool = False
 
-    @property
-    def lost(self) -> "int | None":
-        if self.gap_before is None or self.gap_after is None:
+    def lost(self, log: RunLog) -> "int | None":
+        """Learned transitions this fault cost: the growth of the gap between the
+        transitions the robot produced and those the learner holds. Computed after
+        the run, when the watcher has every step's report."""
+        if self.before is None or self.after is None:
             return None
-        return self.gap_after - self.gap_before
+        return gap(log, *self.after) - gap(log, *self.before)
+
+
+def gap(log: RunLog, learned: int, step: int) -> int:
+    """Transitions the robot produced up to ``step`` that the learner (holding ``learned``) does not hold."""
+    return learnable(log, step) - learned
 
 
 @dataclass
@@ -182,26 +195,34 @@ class Campaign:
         elif self.phase == "settle" and now - self.injected_time > 3.0:  # three status periods
             self.rejected_by_injection = {n: self.rejected.get(n, 0) - self.baseline.get(n, 0) for n in set(CONSUMERS.values())}
             self.phase = "kills"
-        elif self.phase == "kills":
+        elif self.phase == "kills" and self._recovered(log, now):
             done = {(f.scheduled, f.node) for f in self.faults}
             for step, name in self.kill_steps:
-                if (step, name) not in done and log.last_step >= step:
+                if (step, name) not in done and log.last_step >= max(step, self._earliest(log)):
                     proc = next(p for p in processes if p.name == name)
                     if proc.alive:
-                        self.faults.append(Fault(name, step, log.last_step, now, gap_before=self.gap(log, before=now)))
+                        self.faults.append(Fault(name, step, log.last_step, now, before=self.sample(before=now)))
                         proc.proc.kill()
                         proc.proc.wait(10)
                     break
 
-    def gap(self, log: RunLog, before: "float | None" = None, after: "float | None" = None) -> "int | None":
-        """Transitions the robot produced up to the learner's reported step, minus those it holds
-        (from the last learner status before ``before`` or the first after ``after``)."""
-        samples = [s for s in self.progress if (before is None or s[0] <= before) and (after is None or s[0] >= after)
-                   and s[3] >= 0]
-        if not samples:
-            return None
-        _, _, learned, step = samples[-1] if after is None else samples[0]
-        return learnable(log, step) - learned
+    def _earliest(self, log: RunLog) -> int:
+        """Kills come at least KILL_SPACING steps apart, however late the previous one was."""
+        return self.faults[-1].step + KILL_SPACING if self.faults else 0
+
+    def _recovered(self, log: RunLog, now: float) -> bool:
+        """The last fault is behind us: the graph went on for RECOVERY_STEPS and the learner
+        reported progress since, so the next fault's cost is measured on its own."""
+        if not self.faults:
+            return True
+        last = self.faults[-1]
+        return (log.last_step >= last.step + RECOVERY_STEPS
+                and any(t > last.time + 1.0 and step >= last.step + RECOVERY_STEPS // 2 for t, _, _, step in self.progress))
+
+    def sample(self, before: float) -> "tuple[int, int] | None":
+        """(learned, step) of the learner's last status before ``before``."""
+        samples = [(learned, step) for t, _, learned, step in self.progress if t <= before and step >= 0]
+        return samples[-1] if samples else None
 
 
 def learnable(log: RunLog, up_to: int) -> int:
@@ -236,14 +257,15 @@ def run_campaign(args: argparse.Namespace) -> int:
     finally:
         codes = bringup.stop_graph(processes)
     _, extra = load_checkpoint(log_dir / "learner.npz")  # saved by the learner at shutdown
-    final_gap = learnable(log, int(extra["step"])) - int(extra["learned"])
+    final = (int(extra["learned"]), int(extra["step"]))
+    final_gap = gap(log, *final)
     kill_times = _kill_times(campaign)
     for i, fault in enumerate(campaign.faults):
         proc = next(p for p in processes if p.name == fault.node)
         following = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step
-        fault.survived = proc.restarts >= 1 and following - fault.step >= 100
+        fault.survived = proc.restarts >= 1 and following - fault.step >= RECOVERY_STEPS
         # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
-        fault.gap_after = campaign.gap(log, before=kill_times[i + 1]) if i + 1 < len(kill_times) else final_gap
+        fault.after = campaign.sample(before=kill_times[i + 1]) if i + 1 < len(kill_times) else final
     parts = bringup.finish_bag_parts(log.bag_parts + [bringup.bag_part(processes)])
     return _print_summary(args, campaign, log, final_gap, codes, parts)
 
@@ -256,7 +278,8 @@ def _kill_times(campaign: Campaign) -> list[float]:
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, final_gap: int,
                    codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]]) -> int:
     ok = True
-    print(f"steps: {log.last_step}")
+    unseen = set(log.odometry) ^ set(log.vetoed)
+    print(f"steps: {log.last_step}; watcher reports incomplete for {len(unseen)} steps")
     survived = sum(f.survived for f in campaign.faults)
     print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
     ok &= survived == len(campaign.faults) == len(KILL_ORDER)
@@ -264,14 +287,16 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
     for f in campaign.faults:
         allowed = args.checkpoint_every if f.node == "learner" else 0
         allowed_total += allowed
-        within = f.lost is not None and f.lost <= allowed
+        lost = f.lost(log)
+        within = lost is not None and 0 <= lost <= allowed
         ok &= within
         note = ""
-        if f.node == "learner" and f.gap_before is not None:
-            # learned at the kill, as the robot's record says; the checkpoint before it was a multiple of the interval
-            since = (learnable(log, f.step) - f.gap_before) % args.checkpoint_every
-            note = f"; the kill came {since} transitions after the last checkpoint"
-        print(f"  {f.node:>16} killed at step {f.step:>6}: learned transitions lost {f.lost} "
+        if f.node == "learner" and f.before is not None:
+            # learned at the kill (the robot's record of the steps since the last status); the
+            # checkpoint before it was at a multiple of the interval
+            at_kill = f.before[0] + learnable(log, f.step) - learnable(log, f.before[1])
+            note = f"; the kill came about {at_kill % args.checkpoint_every} transitions after the last checkpoint"
+        print(f"  {f.node:>16} killed at step {f.step:>6}: learned transitions lost {lost} "
               f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'}{note})")
     tried = sum(campaign.tried.values())
     rejected = campaign.rejected_by_injection or {}

@@ -1,0 +1,67 @@
+"""The fault campaign and the ROS soak as users run them: real processes, real SIGKILLs, a private domain."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+
+from pv_gait.faults import CONSUMERS, adversarial_inputs
+
+
+def _pv_gait(args: list[str], cwd, timeout: float) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "pv_gait.cli", *args, "--quiet", "--domain-id", os.environ["ROS_DOMAIN_ID"]]
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+def test_every_adversarial_input_is_refused_by_the_contract_parser_of_its_consumer():
+    from pv_gait.features import feature_names
+    from pv_gait.ros import contract
+
+    step = 500
+    stale_or_future = 0
+    for key, msg in adversarial_inputs(step):
+        assert key in CONSUMERS
+        parse = {"joint_states": contract.parse_joint_states, "odometry": contract.parse_odometry,
+                 "stability": lambda m: (contract.parse_stability(m).step, None),
+                 "leg_commands": contract.parse_command,
+                 "features": lambda m: contract.parse_features(m, feature_names(0))}[key]
+        try:
+            parsed_step = parse(msg)[0] if key != "joint_states" else parse(msg).step
+        except contract.ContractError:
+            continue
+        # well-formed ones are for a step that is not the current one: the node refuses them as stale/future
+        assert parsed_step != step
+        stale_or_future += 1
+    assert stale_or_future == 6  # one stale message on each of the 5 topics, plus the future command
+
+
+def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_only_what_checkpoints_allow(tmp_path):
+    proc = _pv_gait(["fault", "--steps", "4000", "--inject-at", "400", "--checkpoint-every", "200", "--repeats", "3",
+                     "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(tmp_path / "runs")], tmp_path, 300)
+    out = proc.stdout
+    assert proc.returncode == 0, out + proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr
+    assert "faults injected: 5 SIGKILLs; survived: 5" in out
+    tried, rejected, acted = map(int, re.search(r"inputs tried: (\d+); rejected: (\d+); acted on: (\d+)", out).groups())
+    assert tried == rejected == 3 * len(adversarial_inputs(1000)) and acted == 0
+    lost = [int(m) for m in re.findall(r"learner killed at step +\d+: learned transitions lost (-?\d+)", out)]
+    assert len(lost) == 2 and all(0 <= n <= 200 for n in lost)
+    others = re.findall(r"(hexapod_sim|feature_detector|recorder) killed at step +\d+: learned transitions lost (-?\d+)", out)
+    assert [n for _, n in others] == ["0", "0", "0"]
+    assert "result: every claim holds" in out
+
+
+def test_ros_soak_samples_every_node_and_reports_flat_memory(tmp_path):
+    proc = _pv_gait(["soak", "--ros", "--steps", "1200", "--chunk", "300", "--runs-dir", str(tmp_path / "runs")],
+                    tmp_path, 240)
+    out = proc.stdout
+    assert proc.returncode == 0, out + proc.stderr[-3000:]
+    rows = [line.split() for line in out.splitlines() if re.match(r"^\s+[\d,]+\s+\d+\s+[\d.]", line)]
+    assert len(rows) == 4  # one sample every 300 steps
+    rss = np.array([[float(v) for v in row[2:]] for row in rows])
+    assert rss.shape[1] == 5 and np.all(rss > 20)  # four node processes and the watcher, real resident sizes
+    assert "memory flat" in out and "restarts: 0" in out and "(finalised)" in out
