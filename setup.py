@@ -29,6 +29,7 @@ setup(
         "tqdm>=4.60",  # progress bars of long runs
         "PyYAML>=6",  # parameter files in config/
         "gymnasium>=1.0",  # the task as a standard RL environment (pv_gait/HexapodGait-v0)
+        "mujoco>=3.1",  # the physics hexapod behind the hexapod_mujoco bridge node (CPU, headless)
     ],
     extras_require={
         # colcon: the suite builds the package the way a ROS workspace does;
@@ -43,6 +44,7 @@ setup(
         "console_scripts": [
             "pv-gait = pv_gait.cli:main",
             "hexapod_sim = hexapod_sim.sim_node:main",
+            "hexapod_mujoco = hexapod_sim.mujoco_node:main",
             "feature_detector = pv_gait.ros.feature_detector_node:main",
             "learner = pv_gait.ros.learner_node:main",
             "recorder = pv_gait.ros.recorder_node:main",

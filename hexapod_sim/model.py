@@ -27,6 +27,16 @@ LEG_LEFT = (True, True, True, False, False, False)
 LEG_ROW = (1, 0, -1, 1, 0, -1)
 _EPS = 1e-9
 
+# What a robot measures of its legs (the robot side of docs/interfaces.md).
+#: Swing joint angle (rad) at the advanced limit +X of the kinematic model.
+ALPHA_LIMIT = 0.4
+#: Lift joint angle (rad) of a leg in the air; 0 on the ground.
+LIFT_UP = 0.5
+#: Newtons shared by the supporting feet of the kinematic robot.
+BODY_WEIGHT = 10.0
+#: A foot carrying at least this vertical force (N) is on the ground.
+CONTACT_THRESHOLD = 0.5
+
 
 @dataclass(frozen=True)
 class Geometry:
@@ -39,10 +49,16 @@ class Geometry:
     points. Must exceed 2X so that every tripod is stable in every posture."""
     foot_lateral: float = 40.0
     """Lateral distance of every foot from the body's centre line."""
+    stability_margin: float = 0.0
+    """How far (along the body axis, at the centre line) the centre of mass must lie
+    inside the support polygon. 0 for the kinematic model (strictly inside); a
+    physical robot needs a margin against dynamics and foot placement errors."""
 
     def __post_init__(self) -> None:
         if not (self.half_swing > 0 and self.foot_lateral > 0):
             raise ValueError("half_swing and foot_lateral must be positive")
+        if self.stability_margin < 0:
+            raise ValueError("stability_margin must be >= 0")
         if not self.leg_pitch > 2 * self.half_swing:
             raise ValueError(
                 f"leg_pitch ({self.leg_pitch}) must exceed the full swing "
@@ -93,7 +109,8 @@ def is_statically_stable(
             (left if LEG_LEFT[j] else right).append(foot_x)
     if not left or not right:
         return False
-    return min(left) + min(right) < -_EPS and max(left) + max(right) > _EPS
+    margin = 2.0 * geometry.stability_margin + _EPS  # the section's ends are half these sums
+    return min(left) + min(right) < -margin and max(left) + max(right) > margin
 
 
 def transition(
@@ -143,6 +160,20 @@ class StepResult:
     """Distance the body moved forward (0 when vetoed)."""
     vetoed: bool
     """True if the command failed the stability check and was not executed."""
+    fell: bool = False
+    """True if the body tipped over or dropped (never for the kinematic model)."""
+
+
+def kinematic_measurement(positions: np.ndarray, in_air: np.ndarray,
+                          geometry: Geometry = Geometry()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(swing angles, lift angles, foot forces) that the kinematic robot reports for its state:
+    angles proportional to the positions, the weight shared by the feet on the ground."""
+    positions, in_air = np.asarray(positions, dtype=float), np.asarray(in_air, dtype=bool)
+    alpha = positions / geometry.half_swing * ALPHA_LIMIT
+    lift = np.where(in_air, LIFT_UP, 0.0)
+    on_ground = ~in_air
+    force = np.where(on_ground, BODY_WEIGHT / max(1, int(on_ground.sum())), 0.0)
+    return alpha, lift, force
 
 
 class HexapodModel:
@@ -226,6 +257,10 @@ class HexapodModel:
         if not is_statically_stable([not up for up in air], self._x, self.geometry):
             raise ValueError("the legs on the ground do not support the body")
         self._air = air
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(swing angles, lift angles, foot forces) as the robot's sensors report them."""
+        return kinematic_measurement(self.positions, self.in_air, self.geometry)
 
     # -- dynamics --------------------------------------------------------
     def plan(self, action: int) -> "tuple[list[float], list[bool], float] | None":

@@ -35,20 +35,32 @@ from pv_gait.task import UNITS_PER_METRE
 
 
 class HexapodSimNode(Node):
-    """Kinematic hexapod simulator node."""
+    """The robot side of the contract around a robot model: the kinematic one here.
+
+    Subclasses put another robot behind the same topics by overriding
+    ``NODE_NAME``, ``DEFAULT_RATE`` and :meth:`make_robot` (hexapod_sim.mujoco_node).
+    """
+
+    NODE_NAME = "hexapod_sim"
+    #: realtime mode: control steps per second
+    DEFAULT_RATE = 10.0
+
+    def make_robot(self, rng: Any) -> Any:
+        """The robot model: anything with step(action) -> StepResult, reset(), measure()."""
+        return HexapodModel(rng)
 
     def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__("hexapod_sim", **node_kwargs)
+        super().__init__(self.NODE_NAME, **node_kwargs)
         seed = declare(self, "seed", 0, "Seed of the initial postures (same stream as the in-process runs).", 0, 2**31 - 1)
         self.mode = declare(self, "mode", "lockstep", "Stepping mode.", choices=("lockstep", "realtime"))
-        rate = declare(self, "control_rate", 10.0, "Control steps per second in realtime mode.", 0.1, 1000.0)
+        rate = declare(self, "control_rate", self.DEFAULT_RATE, "Control steps per second in realtime mode.", 0.01, 1000.0)
         timeout = declare(self, "resend_timeout", 0.5, "Lockstep: seconds without a command before the current step is published again.", 0.01, 60.0)
         self.reset_every = declare(self, "reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9)
         self.max_steps = declare(self, "max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12)
         state_file = declare(self, "state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none.")
         self.state_every = declare(self, "state_every", 100, "Save the state file every this many steps.", 1, 10**9)
 
-        self.robot = HexapodModel(spawn_rngs(seed)["robot"])
+        self.robot = self.make_robot(spawn_rngs(seed)["robot"])
         self.step = 0
         self.distance_m = 0.0
         self.state_file = Path(state_file) if state_file else None
@@ -59,6 +71,7 @@ class HexapodSimNode(Node):
         self.episode_start = True
         self.executed = 0
         self.vetoes = 0
+        self.falls = 0
         self.resends = 0
         self.monitor = InputMonitor(self)
         self._pending: "int | None" = None  # realtime: latest command for the current step
@@ -67,6 +80,7 @@ class HexapodSimNode(Node):
         self.pub_odom = publisher(self, contract.ODOMETRY)
         self.pub_stability = publisher(self, contract.STABILITY)
         self.pub_clock = publisher(self, contract.CLOCK)
+        self.pub_diagnostics = publisher(self, contract.DIAGNOSTICS)
         subscription(self, contract.LEG_COMMANDS, self.on_command)
         self._last_publish = time.monotonic()
         if self.mode == "lockstep":
@@ -75,7 +89,7 @@ class HexapodSimNode(Node):
         else:
             self.create_timer(1.0 / rate, self.on_control_tick)
         self.publish_state()
-        self.get_logger().info(f"hexapod_sim ready: {self.mode} mode, seed {seed}, new posture every {self.reset_every} steps")
+        self.get_logger().info(f"{self.NODE_NAME} ready: {self.mode} mode, seed {seed}, new posture every {self.reset_every} steps")
 
     def _restore_state(self) -> None:
         """After a restart: continue the step numbering above every step published before
@@ -103,7 +117,7 @@ class HexapodSimNode(Node):
     def publish_state(self) -> None:
         """Publish everything the robot measures at the current step."""
         self.pub_clock.publish(contract.clock_msg(self.step))
-        self.pub_joints.publish(contract.model_joint_states(self.step, self.robot.positions, self.robot.in_air, self.robot.geometry))
+        self.pub_joints.publish(contract.joint_states_msg(self.step, *self.robot.measure()))
         self.pub_odom.publish(contract.odometry_msg(self.step, self.distance_m))
         self.pub_stability.publish(contract.stability_msg(self.step, self.vetoed, self.episode_start))
         self._last_publish = time.monotonic()
@@ -113,11 +127,17 @@ class HexapodSimNode(Node):
         result = self.robot.step(action)  # the model vetoes unstable commands itself
         self.executed += 1
         self.vetoes += result.vetoed
+        if result.fell:  # a physical robot only; it was set upright in a new posture
+            self.falls += 1
+            self.get_logger().error(f"the robot fell at step {self.step} (command {action}); new posture")
+            self.pub_diagnostics.publish(contract.fall_msg(self.step, action))
         self.distance_m += result.advance / UNITS_PER_METRE
         self.vetoed = result.vetoed
         self.step += 1
         self.episode_start = bool(self.reset_every) and self.step % self.reset_every == 0
-        if self.episode_start:
+        if result.fell:
+            self.episode_start = True  # the posture was renewed by the robot itself
+        elif self.episode_start:
             self.robot.reset()
         if self.state_file is not None and self.step % self.state_every == 0:
             self._save_state()
@@ -159,7 +179,7 @@ class HexapodSimNode(Node):
 
 
 def _report(node: HexapodSimNode) -> str:
-    return (f"stopped at step {node.step}: {node.executed} commands, {node.vetoes} vetoed, "
+    return (f"stopped at step {node.step}: {node.executed} commands, {node.vetoes} vetoed, {node.falls} falls, "
             f"{node.resends} re-sends, {sum(node.monitor.rejected.values())} inputs rejected")
 
 

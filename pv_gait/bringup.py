@@ -33,10 +33,20 @@ from pv_gait.params import config_dir, load_params
 #: Console-script module of each node.
 NODE_MODULES = {
     "hexapod_sim": "hexapod_sim.sim_node",
+    "hexapod_mujoco": "hexapod_sim.mujoco_node",
     "feature_detector": "pv_gait.ros.feature_detector_node",
     "learner": "pv_gait.ros.learner_node",
     "recorder": "pv_gait.ros.recorder_node",
 }
+
+
+#: The robot-side node of each ``--robot`` choice: either implements the robot side of the contract.
+ROBOT_NODES = {"kinematic": "hexapod_sim", "mujoco": "hexapod_mujoco"}
+
+
+def is_robot(name: str) -> bool:
+    """True for a robot-side node (simulator or bridge)."""
+    return name in ROBOT_NODES.values()
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
@@ -109,19 +119,21 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 
 
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
-                    env: dict[str, str], log_dir: Path, record: "Path | None" = None) -> list[NodeProcess]:
-    """The node processes of one run (not started): the three nodes, and the recorder if ``record``."""
+                    env: dict[str, str], log_dir: Path, record: "Path | None" = None,
+                    robot: str = "hexapod_sim") -> list[NodeProcess]:
+    """The node processes of one run (not started): the robot node (``hexapod_sim`` or
+    ``hexapod_mujoco``), the feature detector, the learner, and the recorder if ``record``."""
     # The simulator keeps its step counter and the learner its checkpoint in the
     # log directory, so that a node restarted by `watch` carries on.
     overrides: dict[str, dict[str, object]] = {
-        "hexapod_sim": {"seed": seed, "max_steps": steps, "mode": mode, "state_file": str(log_dir / "hexapod_sim.state")},
+        robot: {"seed": seed, "max_steps": steps, "mode": mode, "state_file": str(log_dir / f"{robot}.state")},
         "feature_detector": {"seed": seed},
         "learner": {"seed": seed, "algorithm": algorithm, "checkpoint": str(log_dir / "learner.npz"), "resume": True},
     }
     if record is not None:
         overrides["recorder"] = {"output": str(record)}
     return [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
-            for name in NODE_MODULES if name in overrides]
+            for name in (robot, "feature_detector", "learner", "recorder") if name in overrides]
 
 
 def bag_part(processes: list[NodeProcess]) -> Path:
@@ -132,7 +144,7 @@ def bag_part(processes: list[NodeProcess]) -> Path:
 
 def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
     """Stop the learner first (nothing advances any more), the recorder last (it sees everything)."""
-    order = {"learner": 0, "hexapod_sim": 1, "feature_detector": 2, "recorder": 3}
+    order = {"learner": 0, "feature_detector": 2, "recorder": 3}  # the robot node: 1
     return {p.name: p.stop() for p in sorted(processes, key=lambda p: order.get(p.name, 1))}
 
 
@@ -144,7 +156,8 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
     recording), then start the learner. In lockstep nothing advances without
     the learner, so neither the watcher nor the recorder misses a step."""
     by_name = {p.name: p for p in processes}
-    for name in ("recorder", "hexapod_sim", "feature_detector"):
+    robot = next(p for p in processes if is_robot(p.name))
+    for name in ("recorder", robot.name, "feature_detector"):
         if name in by_name:
             by_name[name].start()
     deadline = time.monotonic() + timeout
@@ -152,7 +165,7 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
         spin_once()
         dead = [p.name for p in processes if p.proc is not None and not p.alive]
         if dead:
-            raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {by_name['hexapod_sim'].log_path.parent}")
+            raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {robot.log_path.parent}")
         if time.monotonic() > deadline:
             raise RuntimeError(f"step 0 of the robot was not received within {timeout} s (DDS discovery failed?)")
     by_name["learner"].start()
@@ -381,8 +394,9 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     bag = None if args.no_record else Path(args.runs_dir) / stamp
-    processes = graph_processes(params_file, seed, algorithm, args.steps, args.mode, env, log_dir, bag)
-    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, "
+    processes = graph_processes(params_file, seed, algorithm, args.steps, args.mode, env, log_dir, bag,
+                                robot=ROBOT_NODES[args.robot])
+    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {ROBOT_NODES[args.robot]}, "
           f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
     status = 0
     try:
@@ -417,7 +431,9 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--algorithm", choices=ALGORITHMS, help="learner (default: from the parameter file)")
     p.add_argument("--params-file", help="ROS 2 parameter file for all nodes (default: config/paper.yaml)")
     p.add_argument("--seed", type=_nonnegative_int, help="seed of every node (default: from the parameter file)")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="simulator stepping (default lockstep)")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="robot stepping (default lockstep)")
+    p.add_argument("--robot", choices=tuple(ROBOT_NODES), default="kinematic",
+                   help="robot side: the kinematic simulator (hexapod_sim) or the MuJoCo physics bridge (hexapod_mujoco)")
     p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
                    default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     p.add_argument("--window", type=_positive_int, default=1000, help="steps of the final average (default 1000)")

@@ -8,6 +8,7 @@ the Gymnasium environment and the ROS learner node all take their reward from
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,6 +69,8 @@ class GaitTask:
         feature_rng: draws the irrelevant features.
         config: task configuration.
         geometry: robot dimensions.
+        robot: the robot to drive instead of a kinematic model built here (anything with
+            the HexapodModel interface, e.g. hexapod_sim.mujoco_model.MujocoHexapod).
     """
 
     def __init__(
@@ -76,9 +79,10 @@ class GaitTask:
         feature_rng: np.random.Generator,
         config: TaskConfig = TaskConfig(),
         geometry: Geometry = Geometry(),
+        robot: "Any | None" = None,
     ) -> None:
         self.config = config
-        self.robot = HexapodModel(robot_rng, geometry)
+        self.robot = HexapodModel(robot_rng, geometry) if robot is None else robot
         self.detector = FeatureDetector(feature_rng, config.n_irrelevant, config.irrelevant_rate)
         self.odometry_m = 0.0  # distance walked, as a robot's odometry reports it
 
@@ -89,7 +93,7 @@ class GaitTask:
 
     def observe(self) -> np.ndarray:
         """The feature vector of the robot's current state."""
-        return self.detector.detect(self.robot.in_air, self.robot.positions)
+        return self.detector.detect(self.robot.in_air, self.robot.positions)  # Advanced(x) iff position > 0
 
     def reset(self) -> np.ndarray:
         """New random initial posture; returns its feature vector."""

@@ -28,7 +28,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hexapod_sim.model import LEGS, N_LEGS, Geometry
+from hexapod_sim.model import (  # noqa: F401  (the measurement constants are part of the contract)
+    ALPHA_LIMIT, BODY_WEIGHT, CONTACT_THRESHOLD, LEGS, LIFT_UP, N_LEGS, Geometry, kinematic_measurement)
 from pv_gait.task import UNITS_PER_METRE  # noqa: F401  (part of the contract: 1 unit = 1 mm)
 
 # -- names and types -------------------------------------------------------------
@@ -74,14 +75,6 @@ TOPIC_QOS[DIAGNOSTICS] = DIAGNOSTICS_QOS
 
 STEP_PERIOD_NS = 100_000_000
 """Sim time of one control step: 0.1 s."""
-ALPHA_LIMIT = 0.4
-"""Swing joint angle (rad) at the advanced limit +X; alpha = position / X * ALPHA_LIMIT."""
-LIFT_UP = 0.5
-"""Lift joint angle (rad) of a leg in the air; 0 on the ground."""
-BODY_WEIGHT = 10.0
-"""Newtons shared by the supporting feet of the kinematic robot."""
-CONTACT_THRESHOLD = 0.5
-"""A foot carrying at least this vertical force (N) is on the ground."""
 ALPHA_JOINTS = tuple(f"{leg}_alpha" for leg in LEGS)
 LIFT_JOINTS = tuple(f"{leg}_beta" for leg in LEGS)
 
@@ -180,13 +173,8 @@ def parse_joint_states(msg: JointState) -> LegStates:
 
 
 def model_joint_states(step: int, positions: np.ndarray, in_air: np.ndarray, geometry: Geometry = Geometry()) -> JointState:
-    """What the kinematic robot publishes for its state: angles from positions, weight shared by the feet on the ground."""
-    positions, in_air = np.asarray(positions, dtype=float), np.asarray(in_air, dtype=bool)
-    alpha = positions / geometry.half_swing * ALPHA_LIMIT
-    lift = np.where(in_air, LIFT_UP, 0.0)
-    on_ground = ~in_air
-    force = np.where(on_ground, BODY_WEIGHT / max(1, int(on_ground.sum())), 0.0)
-    return joint_states_msg(step, alpha, lift, force)
+    """What the kinematic robot publishes for its state (hexapod_sim.model.kinematic_measurement)."""
+    return joint_states_msg(step, *kinematic_measurement(positions, in_air, geometry))
 
 
 # -- robot side: odometry and stability ---------------------------------------------------
@@ -252,6 +240,20 @@ def parse_stability(msg: DiagnosticArray) -> Stability:
     if values.get("step") != str(step):
         raise ContractError(f"stability: value 'step' {values.get('step')!r} disagrees with the stamp (step {step})")
     return Stability(step, flags["vetoed"], flags["episode_start"])
+
+
+FALL_NAME = "hexapod: fall"
+
+
+def fall_msg(step: int, action: int) -> DiagnosticArray:
+    """/diagnostics ERROR: the body tipped over or dropped after the command of ``step``."""
+    status = DiagnosticStatus(name=FALL_NAME, hardware_id="hexapod", level=DiagnosticStatus.ERROR,
+                              message="the robot fell; set upright in a new posture")
+    status.values = [KeyValue(key="step", value=str(step)), KeyValue(key="command", value=str(action))]
+    msg = DiagnosticArray()
+    msg.header.stamp = step_stamp(step)
+    msg.status = [status]
+    return msg
 
 
 # -- learning side: commands and features ------------------------------------------------

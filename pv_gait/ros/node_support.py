@@ -122,8 +122,7 @@ def make_executor(context=None) -> Executor:
 def node_help(factory: Callable[..., Node]) -> str:
     """Usage text of a node executable: its module docstring and how to pass parameters."""
     doc = (sys.modules[factory.__module__].__doc__ or "").strip()
-    name = factory.__module__.rsplit(".", 1)[-1].removesuffix("_node")
-    name = "hexapod_sim" if name == "sim" else name
+    name = getattr(factory, "NODE_NAME", None) or factory.__module__.rsplit(".", 1)[-1].removesuffix("_node")
     return (f"usage: {name} [--ros-args [--params-file FILE] [-p NAME:=VALUE ...]]\n\n{doc}\n\n"
             "Parameters (names, ranges, defaults): docs/interfaces.md, or the parameter descriptors of the\n"
             "running node. Parameter files for the paper's experiments: config/paper.yaml, config/irrelevant_features.yaml.")
