@@ -61,7 +61,7 @@ def peak_rss_mb(pid: int) -> float:
 
 
 def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Path, record: bool = False,
-                   warmup: int = 200) -> dict[str, Any]:
+                   warmup: int = 200, robot: str = "hexapod_sim") -> dict[str, Any]:
     """Lockstep loop through the three node processes (and the recorder if ``record``):
     steps/s, per-step latency and the peak RSS of every node process.
 
@@ -81,7 +81,7 @@ def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Pat
 
     log_dir.mkdir(parents=True, exist_ok=True)
     processes = graph_processes(config_dir() / "paper.yaml", 0, algorithm, steps + warmup, "lockstep", env, log_dir,
-                                log_dir / "bag" if record else None)
+                                log_dir / "bag" if record else None, robot=robot)
     arrivals: dict[int, float] = {}
     recording = [not record]
     rclpy.init()
@@ -112,7 +112,34 @@ def bench_ros_loop(steps: int, algorithm: str, env: dict[str, str], log_dir: Pat
         raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
     gaps = np.diff(times)
     return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
-            "peak_rss_mb": rss, "recording": record}
+            "peak_rss_mb": rss, "recording": record, "robot": robot}
+
+
+def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
+    """Lockstep physics control steps/s of the MuJoCo hexapod alone (no ROS): the tripod
+    gait (every step executed) and random commands (vetoed ones hold the pose for a step)."""
+    from hexapod_sim.model import TRIPOD_A, TRIPOD_B
+    from hexapod_sim.mujoco_model import MujocoHexapod
+
+    rates: dict[str, list[float]] = {"tripod gait": [], "random commands": []}
+    physics = 0
+    for repeat in range(repeats):
+        rng = np.random.default_rng(repeat)
+        for case in rates:
+            robot = MujocoHexapod(np.random.default_rng(repeat))
+            actions = ([(TRIPOD_A, 0, TRIPOD_B, 0)[k % 4] for k in range(steps)] if case == "tripod gait"
+                       else [int(a) for a in rng.integers(64, size=steps)])
+            before = robot.physics_steps
+            t = time.perf_counter()
+            for a in actions:
+                robot.step(a)
+            rates[case].append(steps / (time.perf_counter() - t))
+            physics = (robot.physics_steps - before) // steps if case == "tripod gait" else physics
+    out: dict[str, Any] = {case: {"median": float(np.median(r)), "min": float(np.min(r)), "max": float(np.max(r))}
+                           for case, r in rates.items()}
+    out["physics_steps_per_control_step"] = int(physics)
+    out["physics_seconds_per_control_step"] = robot.step_time
+    return out
 
 
 def bench_pv_phases(steps: int, seed: int = 0) -> dict[str, float]:
@@ -199,6 +226,14 @@ def markdown(r: dict[str, Any]) -> str:
     lines += [f"| {k} | {v} |" for k, v in r["pv_phases_us"].items()]
     lines += ["", "## Memory (values stored, the paper's accounting)", "", "| learner | values |", "|---|---:|"]
     lines += [f"| {k} | {v:,} |" for k, v in r["memory_values"].items()]
+    if "mujoco" in r:
+        mj = r["mujoco"]
+        lines += ["", f"## MuJoCo hexapod, lockstep physics without ROS ({mj['physics_steps_per_control_step']} physics steps, "
+                  f"{mj['physics_seconds_per_control_step']:.2f} s of physics per executed control step)", "",
+                  "| commands | median control steps/s | min | max |", "|---|---:|---:|---:|"]
+        lines += [f"| {case} | {mj[case]['median']:,.0f} | {mj[case]['min']:,.0f} | {mj[case]['max']:,.0f} |"
+                  for case in ("tripod gait", "random commands")]
+        lines += ["", "Target: at least 200 control steps/s."]
     if "ros_loop" in r:
         pp = r["ros_pingpong"]
         lines += ["", "## ROS lockstep loop (three node processes)", "",
@@ -226,6 +261,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print("PV per-step cost by phase (us): " + ", ".join(f"{k} {v}" for k, v in results["pv_phases_us"].items()))
     results["memory_values"] = memory_values()
     print("values stored: " + ", ".join(f"{k} {v:,}" for k, v in results["memory_values"].items()))
+    mj = results["mujoco"] = bench_mujoco(args.mujoco_steps, args.repeats)
+    print(f"MuJoCo hexapod, lockstep physics (no ROS), {args.mujoco_steps} steps x {args.repeats}: "
+          f"tripod gait {mj['tripod gait']['median']:,.0f} control steps/s, random commands "
+          f"{mj['random commands']['median']:,.0f} ({mj['physics_steps_per_control_step']} physics steps of "
+          f"{mj['physics_seconds_per_control_step']:.2f} s per executed control step)")
     if args.ros_steps:
         from pv_gait.bringup import ros_environment
 
@@ -235,6 +275,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         results["ros_pingpong"] = bench_pingpong(args.ros_steps, env, log_dir)
         results["ros_loop"] = {alg: bench_ros_loop(args.ros_steps, alg, env, log_dir / alg) for alg in ("pv", "handcoded")}
         results["ros_loop"]["pv_recording"] = bench_ros_loop(args.ros_steps, "pv", env, log_dir / "pv_recording", record=True)
+        results["ros_loop"]["pv_mujoco"] = bench_ros_loop(args.ros_steps, "pv", env, log_dir / "pv_mujoco", robot="hexapod_mujoco")
         pp = results["ros_pingpong"]
         print(f"ROS (3 node processes, lockstep, {args.ros_steps} steps; node logs in {log_dir}):")
         print(f"  bare 2-process rclpy ping-pong: {pp['round_trips_per_s']:,.0f} round trips/s, "
@@ -261,6 +302,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p = sub.add_parser("bench", help="measure steps/s of every algorithm in the same run")
     p.add_argument("--steps", type=_positive_int, default=20000, help="steps per run (default 20000)")
     p.add_argument("--repeats", type=_positive_int, default=5, help="runs per algorithm (default 5)")
+    p.add_argument("--mujoco-steps", type=_positive_int, default=400, help="MuJoCo control steps per run (default 400)")
     p.add_argument("--ros-steps", type=int, default=3000, help="steps of the ROS loop case (0: skip it; default 3000)")
     p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
                    default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID of the ROS cases")

@@ -63,10 +63,13 @@ def test_scaling_study_smoke_writes_its_tables_and_plots(tmp_path):
 
 def test_bench_smoke_writes_the_documented_schema(tmp_path):
     out, md = tmp_path / "results.json", tmp_path / "benchmarks.md"
-    assert main(["bench", "--steps", "500", "--repeats", "1", "--ros-steps", "0", "--json", str(out), "--markdown", str(md)]) == 0
+    assert main(["bench", "--steps", "500", "--repeats", "1", "--ros-steps", "0", "--mujoco-steps", "20",
+                 "--json", str(out), "--markdown", str(md)]) == 0
     results = json.loads(out.read_text())
     assert set(results["inprocess"]) == {"pv", "qlearning", "handcoded"}
     assert {"median", "min", "max", "runs"} <= set(results["inprocess"]["pv"])
     assert set(results["pv_phases_us"]) >= {"features", "action selection", "statistics update", "view management"}
     assert results["memory_values"]["PV (K=0)"] == 23808 and results["machine"]["cores"] >= 1
     assert "| pv |" in md.read_text()
+    assert results["mujoco"]["tripod gait"]["median"] > 0 and results["mujoco"]["physics_steps_per_control_step"] == 165
+    assert "MuJoCo hexapod" in md.read_text()

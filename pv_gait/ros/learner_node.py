@@ -78,6 +78,8 @@ class LearnerNode(Node):
         self.checkpoint_every = declare(self, "checkpoint_every", 1000,
                                         "Save the checkpoint every this many learned transitions (0: only at shutdown).", 0, 10**9)
         resume = declare(self, "resume", False, "Start from the checkpoint if the file exists.")
+        self.learning = declare(self, "learn", True, "Learn from every transition; false: act greedily on what was learned "
+                                "(a loaded checkpoint), learning nothing.")
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.algorithm = params.algorithm
         self.names = feature_names(params.task.n_irrelevant)
@@ -168,14 +170,15 @@ class LearnerNode(Node):
             return
         self.monitor.accept()
         assert slot.features is not None and slot.odometry is not None and slot.stability is not None
-        if last is not None and step == last.step + 1 and not slot.stability.episode_start:
+        if last is not None and step == last.step + 1 and not slot.stability.episode_start and self.learning:
             r = reward_from_odometry(last.odometry, slot.odometry, slot.stability.vetoed)
             self.learner.learn(last.features, last.action, r, slot.features)
             self.learned += 1
             self.rewards.append(r)
             if self.checkpoint_every and self.learned % self.checkpoint_every == 0:
                 self.save()
-        action = self.learner.act(slot.features)
+        action = self.learner.act(slot.features) if self.learning or not hasattr(self.learner, "greedy") \
+            else self.learner.greedy(slot.features)
         msg = contract.command_msg(step, action)
         self.last = Decision(step, slot.features, slot.odometry, action, msg)
         for old in [k for k in self.parts if k <= step]:
