@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import platform
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -270,6 +271,14 @@ DEFAULT_STEPS = 50000
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     """``pv-gait experiment``."""
+    if args.name == "physics":
+        from pv_gait.physics import run_physics
+
+        out = Path(args.out)
+        run_physics(args.seeds, args.steps, args.transfer_steps, out, args.domain_id)
+        print((out / "physics.md").read_text())
+        print(f"wrote {out}/ (physics.json, physics.md, per-run analyses)")
+        return 0
     if args.name == "scaling":
         from pv_gait.scaling import run_scaling
 
@@ -292,11 +301,15 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     from pv_gait.cli import _positive_int
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling"))
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics"),
+                   help="physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer")
     p.add_argument("--seeds", type=_positive_int, default=20, help="seeds per algorithm (default 20)")
     p.add_argument("--steps", type=_positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
     p.add_argument("--jobs", type=_positive_int, default=2, help="parallel processes (default 2)")
     p.add_argument("--out", default="results", help="output directory (default results/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--transfer-steps", type=_positive_int, default=5000, help="physics: steps of each transfer run")
+    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
+                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="physics: ROS_DOMAIN_ID")
     p.set_defaults(func=cmd_experiment)
 

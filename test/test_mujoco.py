@@ -143,3 +143,31 @@ def test_bridge_feature_detector_and_learner_run_unchanged_through_ros(tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
     assert "hexapod_mujoco" in proc.stdout and "steps: 300" in proc.stdout and "(finalised)" in proc.stdout
     assert "hexapod_mujoco ready" in (tmp_path / "logs" / "hexapod_mujoco.log").read_text()
+
+
+def test_physics_experiment_runs_both_robots_and_the_transfer_through_ros(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "pv_gait.cli", "experiment", "physics", "--seeds", "1", "--steps", "120",
+           "--transfer-steps", "80", "--out", str(tmp_path / "out"), "--domain-id", os.environ["ROS_DOMAIN_ID"]]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=400)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+    report = json.loads((tmp_path / "out" / "physics.json").read_text())
+    assert [r["robot"] for r in report["runs"]] == ["hexapod_sim", "hexapod_mujoco"]
+    assert all(r["steps"] == 120 for r in report["runs"])
+    assert [r["name"] for r in report["transfer"]] == ["transfer_frozen", "transfer_learning"]
+    import re
+
+    def learned(run: str) -> tuple[int, int]:
+        log = (tmp_path / "out" / run / "logs" / "learner.log").read_text()
+        assert "resumed from" in log
+        total, before = re.search(r"(\d+) transitions learned \((\d+) before resuming\)", log).groups()
+        return int(total), int(before)
+
+    total, before = learned("transfer_frozen")
+    assert total == before > 0  # acted on the loaded checkpoint, learned nothing
+    total, before = learned("transfer_learning")
+    assert total > before > 0
+    assert (tmp_path / "out" / "hexapod_mujoco_seed0" / "analysis" / "gait.png").stat().st_size > 0
