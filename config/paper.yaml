@@ -21,3 +21,5 @@
     # Q-learning baseline
     q_alpha: 0.1
     q_epsilon: 0.1
+    # hand-coded gait: probability of a random command (0: the pure rule)
+    handcoded_exploration: 0.0

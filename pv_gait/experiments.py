@@ -279,6 +279,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print((out / "physics.md").read_text())
         print(f"wrote {out}/ (physics.json, physics.md, per-run analyses)")
         return 0
+    if args.name == "warmstart":
+        from pv_gait.warmstart import run_warmstart
+
+        out = Path(args.out)
+        run_warmstart(args.bag, args.seeds, args.steps, out, args.domain_id)
+        print((out / "warmstart.md").read_text())
+        return 0
     if args.name == "scaling":
         from pv_gait.scaling import run_scaling
 
@@ -301,13 +308,15 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     from pv_gait.cli import _positive_int
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics"),
-                   help="physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer")
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics", "warmstart"),
+                   help="physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer; "
+                        "warmstart: PV warmed up on a recorded bag vs from scratch")
     p.add_argument("--seeds", type=_positive_int, default=20, help="seeds per algorithm (default 20)")
     p.add_argument("--steps", type=_positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
     p.add_argument("--jobs", type=_positive_int, default=2, help="parallel processes (default 2)")
     p.add_argument("--out", default="results", help="output directory (default results/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--bag", help="warmstart: the bag to warm up on (default: record one with the hand-coded gait)")
     p.add_argument("--transfer-steps", type=_positive_int, default=5000, help="physics: steps of each transfer run")
     p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
                    default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="physics: ROS_DOMAIN_ID")

@@ -51,6 +51,7 @@ class RunParams:
     task: TaskConfig = field(default_factory=TaskConfig)
     pv: PVConfig = field(default_factory=PVConfig)
     q: QConfig = field(default_factory=QConfig)
+    handcoded_exploration: float = 0.0
 
 
 # Flat parameter names -> (section, field) of RunParams.
@@ -90,11 +91,12 @@ def _specs() -> dict[str, ParamSpec]:
         "generate_views": ParamSpec(pv.generate_views, "PV: generate higher-order views (false: order-1 views only)."),
         "q_alpha": ParamSpec(q.alpha, "Q-learning: learning rate alpha.", 1e-9, 1.0),
         "q_epsilon": ParamSpec(q.epsilon, "Q-learning: exploration probability epsilon.", 0.0, 1.0),
+        "handcoded_exploration": ParamSpec(0.0, "Hand-coded gait: probability of a random command instead of the rule's.", 0.0, 1.0),
     }
 
 
 PARAMETER_SPECS: dict[str, ParamSpec] = {}
-PARAMETER_NAMES: tuple[str, ...] = ("algorithm", "seed", *_TASK, *_PV, *_Q)
+PARAMETER_NAMES: tuple[str, ...] = ("algorithm", "seed", *_TASK, *_PV, *_Q, "handcoded_exploration")
 
 
 def parameter_specs() -> dict[str, ParamSpec]:
@@ -132,7 +134,8 @@ def params_from_dict(values: dict[str, Any]) -> RunParams:
     q_values = {attr: checked[name] for name, attr in _Q.items() if name in checked}
     if "gamma" in checked:
         q_values["gamma"] = checked["gamma"]
-    return RunParams(checked.get("algorithm", "pv"), checked.get("seed", 0), task, pv, QConfig(**q_values))
+    return RunParams(checked.get("algorithm", "pv"), checked.get("seed", 0), task, pv, QConfig(**q_values),
+                     checked.get("handcoded_exploration", 0.0))
 
 
 def load_params(path: "str | Path") -> RunParams:

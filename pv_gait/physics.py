@@ -28,8 +28,9 @@ from pv_gait.params import config_dir
 
 
 def graph_run(name: str, robot: str, seed: int, steps: int, out: Path, domain_id: int,
-              learner: "dict[str, object] | None" = None) -> dict[str, Any]:
-    """One recorded lockstep run of the node graph; its bag analysis (summary) plus wall-clock seconds."""
+              learner: "dict[str, object] | None" = None, algorithm: str = "pv") -> dict[str, Any]:
+    """One recorded lockstep run of the node graph; its bag analysis (summary) plus wall-clock seconds
+    and the bag's path. ``learner``: extra parameters of the learner node."""
     run_dir = out / name
     log_dir = run_dir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -37,8 +38,8 @@ def graph_run(name: str, robot: str, seed: int, steps: int, out: Path, domain_id
     if bag.exists():
         shutil.rmtree(bag)
     env = bringup.ros_environment(domain_id)
-    processes = bringup.graph_processes(config_dir() / "paper.yaml", seed, "pv", steps, "lockstep", env, log_dir, bag,
-                                        robot=robot)
+    processes = bringup.graph_processes(config_dir() / "paper.yaml", seed, algorithm, steps, "lockstep", env, log_dir,
+                                        bag, robot=robot)
     for proc in processes:
         if proc.name == "learner" and learner:
             proc.argv += [a for k, v in learner.items() for a in ("-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}")]
@@ -54,7 +55,8 @@ def graph_run(name: str, robot: str, seed: int, steps: int, out: Path, domain_id
         raise RuntimeError(f"{name}: nodes exited with {bad}; logs in {log_dir}")
     summary = analyze(bag, run_dir / "analysis")
     summary.update({"name": name, "robot": robot, "seed": seed, "seconds": round(seconds, 1),
-                    "steps_per_s": round(steps / seconds, 1), "checkpoint": str(log_dir / "learner.npz")})
+                    "steps_per_s": round(steps / seconds, 1), "checkpoint": str(log_dir / "learner.npz"),
+                    "bag": str(bag)})
     return summary
 
 

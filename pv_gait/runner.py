@@ -34,6 +34,7 @@ def make_learner(
     rng: np.random.Generator,
     pv_config: PVConfig = PVConfig(),
     q_config: QConfig = QConfig(),
+    handcoded_exploration: float = 0.0,
 ) -> Learner:
     """A fresh learner of the named algorithm for the hexapod with K irrelevant features."""
     n_features = 24 + n_irrelevant
@@ -43,7 +44,7 @@ def make_learner(
         # 24 leg features in complementary pairs: 2^12 situations, times 2^K.
         return QLearner(n_features, N_ACTIONS, rng, q_config, n_situations=2 ** (12 + n_irrelevant))
     if algorithm == "handcoded":
-        return HandCodedGait(n_features, N_ACTIONS)
+        return HandCodedGait(n_features, N_ACTIONS, handcoded_exploration, rng)
     raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
 
 

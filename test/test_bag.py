@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -330,3 +331,44 @@ def test_fuzzed_bags_give_a_clear_error_or_a_clean_prefix(recorded_bag, tmp_path
         # chunks are CRC-checked: a flipped chunk is dropped, never decoded into garbage
         assert all(m in original for m in got)
     assert sum(report.messages.values()) == len(got)
+
+
+def test_a_learner_warmed_up_on_a_recorded_hand_coded_bag_starts_better_than_from_scratch(tmp_path):
+    """The bag is recorded by the real node graph (hand-coded gait, 20% random commands)."""
+    from pv_gait.warmstart import run_warmstart
+
+    report = run_warmstart(None, seeds=4, steps=1000, out=tmp_path, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    arms = report["arms"]
+    assert report["transitions"] > 1400
+    # Measured (8 seeds): first 1,000 steps -14.9 warm against -28.1 from scratch.
+    assert arms["warm_recorded_target"]["first_1000_mean"] > arms["scratch"]["first_1000_mean"] + 6.0
+    assert min(arms["warm_recorded_target"]["first_1000"]) > max(arms["scratch"]["first_1000"]) - 3.0
+
+
+def test_the_learner_node_warms_up_from_a_bag_and_refuses_a_missing_one(tmp_path, graph_run):
+    import subprocess
+
+    from pv_gait.bringup import node_command, ros_environment
+
+    bag, _ = graph_run
+    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+    proc = subprocess.run(node_command("learner", None, {"warm_start_bag": str(tmp_path / "nope")}), env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "warm_start_bag" in proc.stderr and "Traceback" not in proc.stderr
+    node = subprocess.Popen(node_command("learner", None, {"warm_start_bag": str(bag)}), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        lines = []
+        while time.monotonic() < deadline:
+            line = node.stdout.readline()
+            lines.append(line)
+            if "learner ready" in line:
+                break
+        import re
+
+        learned = [int(m.group(1)) for x in lines for m in [re.search(r"warm start: learned (\d+) transitions", x)] if m]
+        assert learned and learned[0] > 1400, lines
+    finally:
+        node.send_signal(signal.SIGINT)
+        node.wait(20)

@@ -48,13 +48,18 @@ class RecordedRun:
     def transitions(self) -> list[tuple[np.ndarray, int, float, np.ndarray]]:
         """(features_k, action_k, reward, features_k+1) for every recorded transition,
         episode starts excluded (the learner would not learn them either)."""
+        return [t[:4] for t in self.transitions_with_next_action()]
+
+    def transitions_with_next_action(self) -> list[tuple[np.ndarray, int, float, np.ndarray, "int | None"]]:
+        """As :meth:`transitions`, plus the action the recorded controller took at k+1
+        (None if it was not recorded): what a policy-evaluation target bootstraps on."""
         out = []
         for k in sorted(self.actions):
             nxt = k + 1
             if (k in self.features and nxt in self.features and nxt in self.odometry and k in self.odometry
                     and nxt in self.vetoed and not self.episode_start.get(nxt, False)):
                 r = reward_from_odometry(self.odometry[k], self.odometry[nxt], self.vetoed[nxt])
-                out.append((self.features[k], self.actions[k], r, self.features[nxt]))
+                out.append((self.features[k], self.actions[k], r, self.features[nxt], self.actions.get(nxt)))
         return out
 
 

@@ -43,12 +43,22 @@ class HandCodedGait:
         n_features: length of the feature vectors it will see (24 + K); the
             irrelevant features are ignored.
         n_actions: must be 64.
+        exploration: probability of a uniformly random command instead of the
+            rule's (0: the pure rule). Recording the rule with some exploration
+            gives a bag that also shows what other commands do (docs/recording.md).
+        rng: source of the exploration draws (needed if exploration > 0).
     """
 
-    def __init__(self, n_features: int = 24, n_actions: int = 64) -> None:
+    def __init__(self, n_features: int = 24, n_actions: int = 64, exploration: float = 0.0,
+                 rng: "np.random.Generator | None" = None) -> None:
         if n_actions != 2 ** len(LEGS) or n_features < 24:
             raise ValueError("the hand-coded gait needs the 24 leg features and the 64 joint actions")
+        if not 0.0 <= exploration <= 1.0:
+            raise ValueError(f"exploration must be in [0, 1], got {exploration}")
+        if exploration > 0 and not isinstance(rng, np.random.Generator):
+            raise TypeError("exploration > 0 needs a numpy.random.Generator rng")
         self.n_features, self.n_actions = n_features, n_actions
+        self.exploration, self.rng = exploration, rng
         names = feature_names(0)
         self._air = [names.index(f"On_the_air({leg})") for leg in LEGS]
         self._behind = [names.index(f"Behind({leg})") for leg in LEGS]
@@ -59,8 +69,10 @@ class HandCodedGait:
         return 0
 
     def act(self, features: np.ndarray) -> int:
-        """Apply the rules above."""
+        """Apply the rules above (or, with probability ``exploration``, a random command)."""
         f = check_features(features, self.n_features)
+        if self.exploration and self.rng.random() < self.exploration:
+            return int(self.rng.integers(self.n_actions))
         air = {leg: bool(f[k]) for leg, k in zip(LEGS, self._air)}
         behind = {leg: bool(f[k]) for leg, k in zip(LEGS, self._behind)}
         stepping: set[str] = set()

@@ -229,8 +229,15 @@ class PartialViewLearner:
         return argmax_random_tie(q, self.rng)
 
     # -- Algorithm 1, system update --------------------------------------------
-    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
-        """Statistics update (Algorithm 3) then partial view management (Algorithm 4)."""
+    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray,
+              next_action: "int | None" = None) -> None:
+        """Statistics update (Algorithm 3) then partial view management (Algorithm 4).
+
+        With ``next_action`` (learning from a recorded run, see docs/recording.md)
+        the target bootstraps on the action the recorded controller took next
+        instead of the best one: the recorded policy is evaluated, so actions the
+        recording never tried cannot inflate the targets through the max.
+        """
         features = check_features(features, self.n_features)
         next_features = check_features(next_features, self.n_features)
         a = check_action(action, self.n_actions)
@@ -240,7 +247,9 @@ class PartialViewLearner:
         v_new = self.observed(next_features)
 
         # Target q = r + gamma * max_a' q_Winner(V, a')(a'), winners before the update.
-        q_target = float(reward) + self.config.gamma * float(self.stats[self.winners(v_new), self._actions, _Q].max())
+        next_q = self.stats[self.winners(v_new), self._actions, _Q]
+        bootstrap = next_q.max() if next_action is None else next_q[check_action(next_action, self.n_actions)]
+        q_target = float(reward) + self.config.gamma * float(bootstrap)
         before = self.stats[v_ant, a]  # (|V_ant|, 6), a copy
         # Choice: the error that drives view management is the winner's, measured
         # before the statistics move towards the target.

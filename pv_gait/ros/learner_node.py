@@ -84,10 +84,14 @@ class LearnerNode(Node):
         self.algorithm = params.algorithm
         self.names = feature_names(params.task.n_irrelevant)
         self.learner = make_learner(params.algorithm, params.task.n_irrelevant, spawn_rngs(params.seed)["learner"],
-                                    params.pv, params.q)
+                                    params.pv, params.q, params.handcoded_exploration)
         self.resumed_from = 0
         if resume and self.checkpoint is not None and self.checkpoint.exists():
             self._resume(self.checkpoint)
+        warm_bag = declare(self, "warm_start_bag", "", "Before acting, learn off-policy from every transition of this "
+                           "recorded bag (bootstrapping on the recorded next action); empty: none.")
+        if warm_bag:
+            self._warm_start(Path(warm_bag))
         self.learned = self.resumed_from
         self.last: "Decision | None" = None
         self.monitor = InputMonitor(self, extra=lambda: {
@@ -116,6 +120,24 @@ class LearnerNode(Node):
         self.learner = learner
         self.learned = self.resumed_from = int(extra.get("learned", 0))
         self.get_logger().info(f"resumed from {path}: {self.learned} transitions learned before")
+
+    def _warm_start(self, bag: Path) -> None:
+        from pv_gait.bag.analysis import load_run
+        from pv_gait.bag.rosbag import BagError
+
+        try:
+            transitions = load_run(bag).transitions_with_next_action()
+        except (BagError, OSError) as exc:
+            raise ValueError(f"warm_start_bag {bag}: {exc}") from None
+        recorded = [t for t in transitions if t[4] is not None]
+        if recorded and len(recorded[0][0]) != len(self.names):
+            raise ValueError(f"warm_start_bag {bag}: {len(recorded[0][0])} features, this learner has {len(self.names)}")
+        for features, action, reward, next_features, next_action in recorded:
+            if isinstance(self.learner, PartialViewLearner):
+                self.learner.learn(features, action, reward, next_features, next_action)
+            else:
+                self.learner.learn(features, action, reward, next_features)
+        self.get_logger().info(f"warm start: learned {len(recorded)} transitions from {bag}")
 
     def save(self) -> None:
         """Write the checkpoint (atomically) if one is configured."""
