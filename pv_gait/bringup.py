@@ -423,7 +423,7 @@ def cmd_bringup(args: argparse.Namespace) -> int:
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``bringup`` on the pv-gait command line."""
-    from pv_gait.cli import _nonnegative_int, _positive_int
+    from pv_gait.cli import _nonnegative_int, _positive_int, add_domain_id_argument
     from pv_gait.runner import ALGORITHMS
 
     p = sub.add_parser("bringup", help="run the three nodes as separate processes and watch them learn")
@@ -434,8 +434,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="robot stepping (default lockstep)")
     p.add_argument("--robot", choices=tuple(ROBOT_NODES), default="kinematic",
                    help="robot side: the kinematic simulator (hexapod_sim) or the MuJoCo physics bridge (hexapod_mujoco)")
-    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
-                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    add_domain_id_argument(p)
     p.add_argument("--window", type=_positive_int, default=1000, help="steps of the final average (default 1000)")
     p.add_argument("--stall-timeout", type=float, default=30.0, help="give up after this many seconds without progress")
     p.add_argument("--max-restarts", type=_nonnegative_int, default=3, help="restarts allowed per node (default 3)")

@@ -33,6 +33,15 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def add_domain_id_argument(parser: argparse.ArgumentParser, what: str = "") -> None:
+    """``--domain-id 0..101``, defaulting to $ROS_DOMAIN_ID (or 0)."""
+    import os
+
+    parser.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
+                        default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0),
+                        help=f"ROS_DOMAIN_ID{what} (default: $ROS_DOMAIN_ID or 0)")
+
+
 def _run_params(args: argparse.Namespace) -> RunParams:
     params = load_params(args.params_file or config_dir() / "paper.yaml")
     if getattr(args, "algorithm", None):

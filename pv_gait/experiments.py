@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import platform
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -305,7 +304,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``experiment`` on the pv-gait command line."""
-    from pv_gait.cli import _positive_int
+    from pv_gait.cli import _positive_int, add_domain_id_argument
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
     p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics", "warmstart"),
@@ -318,7 +317,6 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--bag", help="warmstart: the bag to warm up on (default: record one with the hand-coded gait)")
     p.add_argument("--transfer-steps", type=_positive_int, default=5000, help="physics: steps of each transfer run")
-    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
-                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="physics: ROS_DOMAIN_ID")
+    add_domain_id_argument(p, " (physics, warmstart)")
     p.set_defaults(func=cmd_experiment)
 

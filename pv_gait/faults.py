@@ -24,7 +24,6 @@ loses nothing). Exit status 0 only if every claim holds.
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -344,7 +343,7 @@ def cmd_fault(args: argparse.Namespace) -> int:
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``fault`` on the pv-gait command line."""
-    from pv_gait.cli import _positive_int
+    from pv_gait.cli import _positive_int, add_domain_id_argument
 
     p = sub.add_parser("fault", help="fault campaign on the node graph: bad inputs, SIGKILLs, what each cost")
     p.add_argument("--steps", type=_positive_int, default=20000, help="lockstep steps (default 20000)")
@@ -352,8 +351,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--inject-at", type=_positive_int, default=1500, help="step of the bad-input injection (default 1500)")
     p.add_argument("--repeats", type=_positive_int, default=10, help="copies of each bad input (default 10)")
     p.add_argument("--params-file", help="ROS 2 parameter file (default: config/paper.yaml)")
-    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
-                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    add_domain_id_argument(p)
     p.add_argument("--stall-timeout", type=float, default=60.0, help="give up after this many seconds without progress")
     p.add_argument("--max-restarts", type=_positive_int, default=3, help="restarts allowed per node (default 3)")
     p.add_argument("--log-dir", help="node logs (default .ros/fault/<time>)")

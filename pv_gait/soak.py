@@ -137,15 +137,14 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``soak`` on the pv-gait command line."""
-    from pv_gait.cli import _nonnegative_int, _positive_int
+    from pv_gait.cli import _nonnegative_int, _positive_int, add_domain_id_argument
 
     p = sub.add_parser("soak", help="long PV run (in process, or --ros through the node graph): memory stays flat")
     p.add_argument("--ros", action="store_true", help="soak the node graph (lockstep, recording) instead")
     p.add_argument("--steps", type=_positive_int, default=None, help="steps (default 1,000,000; with --ros 100,000)")
     p.add_argument("--chunk", type=_positive_int, default=None, help="steps between samples (default 50,000; with --ros 5,000)")
     p.add_argument("--seed", type=_nonnegative_int, default=0)
-    p.add_argument("--domain-id", type=int, choices=range(0, 102), metavar="0..101",
-                   default=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0), help="ROS_DOMAIN_ID (with --ros)")
+    add_domain_id_argument(p, " (with --ros)")
     p.add_argument("--runs-dir", default="runs", help="where the --ros bag goes (default runs/)")
     p.add_argument("--quiet", action="store_true", help="no progress bar (with --ros)")
     p.set_defaults(func=cmd_soak)
