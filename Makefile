@@ -6,7 +6,7 @@ STAMP := $(VENV)/.pv_gait-installed
 # rclpy needs a writable log directory; keep it inside the checkout.
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
 
-.PHONY: demo test experiment bench clean
+.PHONY: demo test experiment bench compare clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,7 +15,7 @@ $(STAMP): setup.py setup.cfg package.xml
 
 # The real node graph: three node processes on a local ROS domain, 20,000 steps.
 demo: $(STAMP)
-	$(BIN)/pv-gait bringup --steps 20000
+	$(BIN)/pv-gait bringup --steps 20000 --seed 2
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
@@ -25,6 +25,11 @@ experiment: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/pv-gait bench --json bench/results.json --markdown docs/benchmarks.md
+
+# PV against SB3 DQN/PPO and XCS: installs the optional peers extra (torch CPU build) first.
+compare: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
+	$(BIN)/pv-gait compare
 
 clean:
 	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis

@@ -1,0 +1,52 @@
+"""pv-gait compare: the report from the project's own learners, and a tiny-budget run of each peer adapter."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pv_gait.cli import main
+from pv_gait.peers import PEERS, peers_available, run_peer
+
+MISSING = peers_available()
+
+
+def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
+    out = tmp_path / "c.json"
+    args = ["compare", "--seeds", "2", "--steps", "2000", "--k", "0,2", "--peers", "", "--jobs", "1", "--quiet",
+            "--json", str(out), "--markdown", str(tmp_path / "c.md"), "--plots", str(tmp_path / "plots")]
+    assert main(args) == 0
+    report = json.loads(out.read_text())
+    rows = {(r["n_irrelevant"], r["learner"]): r for r in report["rows"]}
+    assert set(rows) == {(0, "pv"), (0, "qlearning"), (2, "pv"), (2, "qlearning")}
+    pv = rows[(0, "pv")]
+    assert len(pv["curve_mean"]) == 20 and pv["seeds"] == 2 and pv["memory"]["values"] == 23808
+    assert rows[(2, "qlearning")]["memory"]["values"] == 2 ** 14 * 64
+    assert -50.0 <= pv["greedy_mean"] <= 50.0 and pv["seconds_median"] > 0
+    assert (tmp_path / "plots" / "compare_k0.png").stat().st_size > 0 and (tmp_path / "plots" / "compare_k2.png").exists()
+    assert "| pv | paper |" in (tmp_path / "c.md").read_text()
+
+
+def test_compare_refuses_unknown_peers_and_bad_budgets(tmp_path, capsys):
+    assert main(["compare", "--peers", "dqn,alphazero", "--quiet"]) == 2
+    assert "unknown peers ['alphazero']" in capsys.readouterr().err
+    assert main(["compare", "--peers", "", "--steps", "10", "--quiet"]) == 2
+    assert main(["compare", "--peers", "", "--k", "-1", "--quiet"]) == 2
+
+
+@pytest.mark.skipif(MISSING is not None, reason=f"peer adapters not tested: {MISSING}")
+@pytest.mark.parametrize("peer", PEERS)
+def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer):
+    result = run_peer(peer, {}, seed=0, k=2, steps=300)
+    assert result.rewards.shape == (300,) and np.all(np.isfinite(result.rewards))
+    assert set(np.unique(result.rewards)) - {-50.0} and result.rewards.min() >= -50.0  # real env rewards
+    assert result.memory["values"] > 0 and result.seconds > 0
+    action = result.policy(np.zeros(26, dtype=np.int8))
+    assert isinstance(action, int) and 0 <= action < 64
+
+
+def test_run_peer_rejects_unknown_names():
+    with pytest.raises(ValueError, match="unknown peer"):
+        run_peer("sarsa", {}, 0, 0, 10)
