@@ -120,7 +120,7 @@ def mjcf(config: PhysicsConfig = PhysicsConfig()) -> str:
           <joint name="{leg}_beta" axis="{side:.0f} 0 0" range="-0.3 0.9"/>
           <geom name="{leg}_femur" type="capsule" fromto="0 0 0 0 {side * c.reach:.5f} 0" size="0.005" mass="{0.5 * c.leg_mass:.4f}"/>
           <geom name="{leg}_tibia" type="capsule" fromto="0 {side * c.reach:.5f} 0 0 {side * c.reach:.5f} {-c.leg_height:.5f}" size="0.004" mass="{0.3 * c.leg_mass:.4f}"/>
-          <geom name="{leg}_foot" type="sphere" pos="0 {side * c.reach:.5f} {-c.leg_height:.5f}" size="{c.foot_radius:.4f}" mass="{0.2 * c.leg_mass:.4f}"/>
+          <geom name="{leg}_foot" type="sphere" pos="0 {side * c.reach:.5f} {-c.leg_height:.5f}" size="{c.foot_radius:.4f}" mass="{0.2 * c.leg_mass:.4f}" rgba="0.8 0.3 0.2 1"/>
         </body>
       </body>""")
         actuators.append(f'    <position name="{leg}_alpha_servo" joint="{leg}_alpha" kp="{c.kp_swing}" ctrlrange="-0.6 0.6"/>')
@@ -128,16 +128,17 @@ def mjcf(config: PhysicsConfig = PhysicsConfig()) -> str:
     return f"""<mujoco model="pv_gait_hexapod">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{c.timestep}" integrator="implicitfast" cone="elliptic" impratio="{c.impratio}"/>
+  <visual><headlight ambient="0.45 0.45 0.45" diffuse="0.6 0.6 0.6"/></visual>
   <default>
     <joint type="hinge" damping="{c.damping}" armature="0.0005"/>
     <!-- robot geoms collide with the floor only (contype 1, conaffinity 0) -->
     <geom contype="1" conaffinity="0" friction="{c.friction} 0.005 0.0001" condim="3" solref="{2 * c.timestep} 1"/>
   </default>
   <worldbody>
-    <geom name="floor" type="plane" size="20 20 0.1" contype="1" conaffinity="1"/>
+    <geom name="floor" type="plane" size="20 20 0.1" contype="1" conaffinity="1" rgba="0.82 0.85 0.88 1"/>
     <body name="base_link" pos="0 0 {c.stand_height:.5f}">
       <freejoint name="root"/>
-      <geom name="torso" type="box" size="{c.leg_pitch + 0.02:.4f} {c.hip_lateral - 0.005:.4f} 0.012" mass="{c.body_mass}"/>{"".join(legs)}
+      <geom name="torso" type="box" size="{c.leg_pitch + 0.02:.4f} {c.hip_lateral - 0.005:.4f} 0.012" mass="{c.body_mass}" rgba="0.25 0.35 0.6 1"/>{"".join(legs)}
     </body>
   </worldbody>
   <actuator>

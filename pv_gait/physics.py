@@ -54,10 +54,35 @@ def graph_run(name: str, robot: str, seed: int, steps: int, out: Path, domain_id
     if bad:
         raise RuntimeError(f"{name}: nodes exited with {bad}; logs in {log_dir}")
     summary = analyze(bag, run_dir / "analysis")
+    if robot == "hexapod_mujoco":
+        summary["snapshot"] = last_step_snapshot(bag, run_dir / "analysis" / "snapshot.png")
     summary.update({"name": name, "robot": robot, "seed": seed, "seconds": round(seconds, 1),
                     "steps_per_s": round(steps / seconds, 1), "checkpoint": str(log_dir / "learner.npz"),
                     "bag": str(bag)})
     return summary
+
+
+def last_step_snapshot(bag: Path, path: Path) -> str:
+    """A rendering of the physics robot in the joint angles of the bag's last step (its path),
+    or why offscreen rendering is not available."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from hexapod_sim.mujoco_render import snapshot
+    from pv_gait.bag.rosbag import read_messages
+    from pv_gait.ros import contract
+
+    last = None
+    for m in read_messages(bag, {contract.JOINT_STATES}):
+        last = m
+    if last is None:
+        return "no joint states in the bag"
+    legs = contract.parse_joint_states(deserialize_message(last.data, JointState))
+    odometry = [contract.parse_odometry(deserialize_message(m.data, contract.TOPIC_TYPES[contract.ODOMETRY]))
+                for m in read_messages(bag, {contract.ODOMETRY})]
+    x = odometry[-1][1] if odometry else 0.0
+    problem = snapshot(legs.alpha, legs.lift, x, path)
+    return str(path) if problem is None else f"not rendered: {problem}"
 
 
 def run_physics(seeds: int, steps: int, transfer_steps: int, out: Path, domain_id: int) -> dict[str, Any]:

@@ -171,3 +171,5 @@ def test_physics_experiment_runs_both_robots_and_the_transfer_through_ros(tmp_pa
     total, before = learned("transfer_learning")
     assert total > before > 0
     assert (tmp_path / "out" / "hexapod_mujoco_seed0" / "analysis" / "gait.png").stat().st_size > 0
+    snap = report["runs"][1]["snapshot"]  # rendered where offscreen GL (EGL) exists, else the reason
+    assert snap.endswith("snapshot.png") or snap.startswith("not rendered: ")
