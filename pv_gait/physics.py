@@ -5,9 +5,9 @@ recorder as separate processes, lockstep), analysed from its bag alone:
 
 1. from scratch, per seed: the kinematic simulator and the physics bridge,
    side by side (final average reward, the learned gait from the bag);
-2. transfer: the learner's checkpoint from the kinematic run of the first
-   seed is loaded into a learner on the physics robot, first acting greedily
-   without learning, then learning on from it.
+2. transfer: the learner's checkpoint from the best kinematic run is loaded
+   into a learner on the physics robot, first acting greedily without
+   learning, then learning on from it.
 
 Writes physics.json, physics.md and each run's analysis (learning curve,
 gait diagram) into the output directory.
@@ -94,7 +94,9 @@ def run_physics(seeds: int, steps: int, transfer_steps: int, out: Path, domain_i
             runs.append(graph_run(f"{robot}_seed{seed}", robot, seed, steps, out, domain_id))
             print(f"  {robot} seed {seed}: final {runs[-1]['final_average_reward']}, tripod {runs[-1]['tripod_gait']}, "
                   f"{runs[-1]['dominant_pattern']}", flush=True)
-    source = Path(runs[0]["checkpoint"])  # the kinematic run of seed 0
+    # The best kinematic run's learner (by its final average) is the one transferred.
+    best = max((r for r in runs if r["robot"] == "hexapod_sim"), key=lambda r: r["final_average_reward"])
+    source = Path(best["checkpoint"])
     transfer = []
     for name, learn in (("transfer_frozen", False), ("transfer_learning", True)):
         checkpoint = out / name / "learner.npz"
@@ -103,7 +105,8 @@ def run_physics(seeds: int, steps: int, transfer_steps: int, out: Path, domain_i
         transfer.append(graph_run(name, "hexapod_mujoco", 100, transfer_steps, out, domain_id,
                                   learner={"checkpoint": str(checkpoint), "resume": True, "learn": learn}))
         print(f"  {name}: final {transfer[-1]['final_average_reward']}, whole run {transfer[-1]['average_reward']}", flush=True)
-    report = {"seeds": seeds, "steps": steps, "transfer_steps": transfer_steps, "runs": runs, "transfer": transfer}
+    report = {"seeds": seeds, "steps": steps, "transfer_steps": transfer_steps, "runs": runs, "transfer": transfer,
+              "transfer_source": best["name"]}
     (out / "physics.json").write_text(json.dumps(report, indent=1) + "\n")
     (out / "physics.md").write_text(markdown(report))
     return report
@@ -121,8 +124,8 @@ def markdown(report: dict[str, Any]) -> str:
         pattern = ", ".join(f"{n} {s:.0%}" for n, s in r["dominant_pattern"])
         lines.append(f"| {r['robot']} | {r['seed']} | {r['final_average_reward']:.2f} | {r['average_reward']:.2f} | "
                      f"{r['vetoed']} | {pattern} | {'yes' if r['tripod_gait'] else 'no'} | {r['steps_per_s']:.0f} |")
-    lines += ["", f"Transfer: the checkpoint of `hexapod_sim` seed 0 on the physics robot, {report['transfer_steps']:,} "
-              "steps each (new postures from seed 100):", "",
+    lines += ["", f"Transfer: the checkpoint of `{report['transfer_source']}` (the best kinematic run) on the physics "
+              f"robot, {report['transfer_steps']:,} steps each (new postures from seed 100):", "",
               "| run | final average | whole run | vetoed | dominant leg sets | tripod |", "|---|---:|---:|---:|---|---|"]
     for r in report["transfer"]:
         pattern = ", ".join(f"{n} {s:.0%}" for n, s in r["dominant_pattern"])
