@@ -78,10 +78,7 @@ def last_step_snapshot(bag: Path, path: Path) -> str:
     if last is None:
         return "no joint states in the bag"
     legs = contract.parse_joint_states(deserialize_message(last.data, JointState))
-    odometry = [contract.parse_odometry(deserialize_message(m.data, contract.TOPIC_TYPES[contract.ODOMETRY]))
-                for m in read_messages(bag, {contract.ODOMETRY})]
-    x = odometry[-1][1] if odometry else 0.0
-    problem = snapshot(legs.alpha, legs.lift, x, path)
+    problem = snapshot(legs.alpha, legs.lift, 0.0, path)  # drawn at the origin, where the floor is drawn
     return str(path) if problem is None else f"not rendered: {problem}"
 
 
