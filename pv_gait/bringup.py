@@ -304,10 +304,10 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
         if step <= log.last_step + 1 and step not in log.actions:  # not a stale or future (injected) command
             log.actions[step] = action
 
-    subscription(node, contract.ODOMETRY, on_odom)
-    subscription(node, contract.STABILITY, on_stability)
-    subscription(node, contract.LEG_COMMANDS, on_command)
-    subscription(node, contract.DIAGNOSTICS, on_diagnostics)
+    subscription(node, contract.ODOMETRY, on_odom, monitor=True)
+    subscription(node, contract.STABILITY, on_stability, monitor=True)
+    subscription(node, contract.LEG_COMMANDS, on_command, monitor=True)
+    subscription(node, contract.DIAGNOSTICS, on_diagnostics, monitor=True)
     if hook is not None:
         hook.attach(node)
     recording = any(p.name == "recorder" for p in processes)

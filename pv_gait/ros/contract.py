@@ -67,6 +67,12 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+#: Subscribers that watch a whole run (bringup's watcher, the fault campaign, soaks): the
+#: same reliability, with a reader history deep enough that a watcher that falls behind
+#: for minutes on a loaded machine loses nothing (DDS keeps receiving while Python is busy).
+MONITOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
 TOPIC_QOS: dict[str, QoSProfile] = {name: STEP_QOS for name in TOPIC_TYPES}
 TOPIC_QOS[CLOCK] = CLOCK_QOS
 TOPIC_QOS[DIAGNOSTICS] = DIAGNOSTICS_QOS

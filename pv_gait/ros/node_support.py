@@ -31,9 +31,11 @@ def publisher(node: Node, topic: str):
     return node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
 
 
-def subscription(node: Node, topic: str, callback: Callable[[Any], None]):
-    """A subscription to a contract topic, with the contract's type and QoS."""
-    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.TOPIC_QOS[topic])
+def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False):
+    """A subscription to a contract topic, with the contract's type and QoS (``monitor``:
+    the deep reader history of contract.MONITOR_QOS, for watchers of a whole run)."""
+    qos = contract.MONITOR_QOS if monitor else contract.TOPIC_QOS[topic]
+    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, qos)
 
 
 def declare(node: Node, name: str, default: Any, description: str,
