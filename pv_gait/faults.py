@@ -24,6 +24,7 @@ loses nothing). Exit status 0 only if every claim holds.
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -225,8 +226,11 @@ class Campaign:
 
 
 def learnable(log: RunLog, up_to: int) -> int:
-    """Transitions k-1 -> k with k <= ``up_to`` that the robot produced inside one episode."""
-    return sum(1 for k in log.odometry if 1 <= k <= up_to and k - 1 in log.odometry and k not in log.episode_starts)
+    """Transitions k-1 -> k with k <= ``up_to`` that the robot produced inside one episode and
+    reported completely (odometry and stability of k; a robot killed while publishing step k
+    leaves it incomplete, and no learner could learn it)."""
+    return sum(1 for k in log.odometry if 1 <= k <= up_to and k - 1 in log.odometry and k in log.vetoed
+               and k not in log.episode_starts)
 
 
 def run_campaign(args: argparse.Namespace) -> int:
@@ -266,7 +270,7 @@ def run_campaign(args: argparse.Namespace) -> int:
         # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
         fault.after = campaign.sample(before=kill_times[i + 1]) if i + 1 < len(kill_times) else final
     parts = bringup.finish_bag_parts(log.bag_parts + [bringup.bag_part(processes)])
-    return _print_summary(args, campaign, log, final_gap, codes, parts)
+    return _print_summary(args, campaign, log, final_gap, codes, parts, (log_dir / "learner.log").read_text(errors="replace"))
 
 
 def _kill_times(campaign: Campaign) -> list[float]:
@@ -275,7 +279,7 @@ def _kill_times(campaign: Campaign) -> list[float]:
 
 
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, final_gap: int,
-                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]]) -> int:
+                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]], learner_log: str) -> int:
     ok = True
     unseen = set(log.odometry) ^ set(log.vetoed)
     print(f"steps: {log.last_step}; watcher reports incomplete for {len(unseen)} steps")
@@ -283,6 +287,7 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
     print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
     ok &= survived == len(campaign.faults) == len(KILL_ORDER)
     allowed_total = 0
+    resumed = [int(m) for m in re.findall(r"resumed from .*: (\d+) transitions learned before", learner_log)]
     for f in campaign.faults:
         allowed = args.checkpoint_every if f.node == "learner" else 0
         allowed_total += allowed
@@ -290,12 +295,9 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
         within = lost is not None and 0 <= lost <= allowed
         ok &= within
         note = ""
-        if f.node == "learner" and f.before is not None:
-            # learned at the kill (the robot's record of the steps since the last status); the
-            # checkpoint before it was at a multiple of the interval
-            at_kill = f.before[0] + learnable(log, f.step) - learnable(log, f.before[1])
-            note = f"; the kill came about {at_kill % args.checkpoint_every} transitions after the last checkpoint"
-        print(f"  {f.node:>16} killed at step {f.step:>6}: learned transitions lost {lost} "
+        if f.node == "learner" and resumed:
+            note = f"; resumed from a checkpoint of {resumed.pop(0)} transitions"
+        print(f"  {f.node:>16} killed (watcher at step {f.step:>6}): learned transitions lost {lost} "
               f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'}{note})")
     tried = sum(campaign.tried.values())
     rejected = campaign.rejected_by_injection or {}

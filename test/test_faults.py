@@ -48,9 +48,9 @@ def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_on
     assert "faults injected: 5 SIGKILLs; survived: 5" in out
     tried, rejected, acted = map(int, re.search(r"inputs tried: (\d+); rejected: (\d+); acted on: (\d+)", out).groups())
     assert tried == rejected == 3 * len(adversarial_inputs(1000)) and acted == 0
-    lost = [int(m) for m in re.findall(r"learner killed at step +\d+: learned transitions lost (-?\d+)", out)]
+    lost = [int(m) for m in re.findall(r"learner killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out)]
     assert len(lost) == 2 and all(0 <= n <= 200 for n in lost)
-    others = re.findall(r"(hexapod_sim|feature_detector|recorder) killed at step +\d+: learned transitions lost (-?\d+)", out)
+    others = re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out)
     assert [n for _, n in others] == ["0", "0", "0"]
     assert "result: every claim holds" in out
 
