@@ -183,11 +183,14 @@ class RunLog:
     recording: bool = False
     events: list[str] = field(default_factory=list)
     bag_parts: list[Path] = field(default_factory=list)
+    _last_step: int = 0
+    _last_settled: int = 0
 
     def add_odometry(self, step: int, x: float) -> None:
         if step in self.odometry:
             return  # a re-send (same value) or a stale message: the first report of a step stands
         self.odometry[step] = x
+        self._last_step = max(self._last_step, step)
         self._settle(step)
         self._settle(step + 1)
 
@@ -205,6 +208,7 @@ class RunLog:
 
         if k >= 1 and k not in self.reward_by_step and k - 1 in self.odometry and k in self.odometry and k in self.vetoed:
             self.reward_by_step[k] = reward_from_odometry(self.odometry[k - 1], self.odometry[k], self.vetoed[k])
+            self._last_settled = max(self._last_settled, k)
 
     def rewards(self) -> np.ndarray:
         """Rewards in step order."""
@@ -214,13 +218,14 @@ class RunLog:
         """Mean reward of the last ``n`` settled steps."""
         if not self.reward_by_step:
             return None
-        last = max(self.reward_by_step)
+        last = self._last_settled
         values = [self.reward_by_step[k] for k in range(max(1, last - n + 1), last + 1) if k in self.reward_by_step]
         return float(np.mean(values))
 
     @property
     def last_step(self) -> int:
-        return max(self.odometry, default=0)
+        """The highest step reported (kept up to date: the watcher asks after every message)."""
+        return self._last_step
 
 
 def restart(proc: NodeProcess, log: "RunLog", max_restarts: int) -> None:
