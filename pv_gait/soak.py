@@ -106,6 +106,9 @@ def ros_soak(args: argparse.Namespace) -> int:
     flat = True
     for n in names:
         g = growth([rss[n] for _, _, rss in sampler.samples if n in rss])
+        if n == "watcher":  # keeps the whole run's per-step log for its summary: grows by design
+            print(f"  {n}: RSS growth over the second half {g:+.1%} (its per-step log of the run; not judged)")
+            continue
         flat &= g < 0.05
         print(f"  {n}: RSS growth over the second half {g:+.1%}")
     first, last = (sampler.samples[0], sampler.samples[-1]) if sampler.samples else ((0, 0.0, {}), (0, float("nan"), {}))
@@ -116,7 +119,7 @@ def ros_soak(args: argparse.Namespace) -> int:
         print(line)
     print(f"{log.last_step:,} steps in {last[1]:.0f} s ({rate:.0f} steps/s between the first and last sample); longest pause between "
           f"two steps {sampler.longest_pause:.2f} s; restarts: {sum(p.restarts for p in processes)}; "
-          f"memory {'flat' if flat else 'GROWING'}; exit codes " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+          f"node memory {'flat' if flat else 'GROWING'}; exit codes " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     return 0 if flat and log.last_step >= args.steps else 1
 
 

@@ -64,4 +64,4 @@ def test_ros_soak_samples_every_node_and_reports_flat_memory(tmp_path):
     assert len(rows) == 4  # one sample every 300 steps
     rss = np.array([[float(v) for v in row[2:]] for row in rows])
     assert rss.shape[1] == 5 and np.all(rss > 20)  # four node processes and the watcher, real resident sizes
-    assert "memory flat" in out and "restarts: 0" in out and "(finalised)" in out
+    assert "node memory flat" in out and "restarts: 0" in out and "(finalised)" in out

@@ -109,7 +109,7 @@ def test_learner_acts_learns_minus_50_for_a_veto_and_never_learns_a_step_twice(r
 
     feed_step(ros, 1, f0, 0.0, vetoed=True)
     ros.spin_until(lambda: len(commands) >= 2, what="command 1")
-    assert node.learned == 1 and node.rewards == [-50.0]
+    assert node.learned == 1 and list(node.rewards) == [-50.0]
     feed_step(ros, 2, f0, 0.025)  # advanced 25 mm = 25 units
     ros.spin_until(lambda: len(commands) >= 3, what="command 2")
     assert node.rewards[-1] == pytest.approx(25.0)

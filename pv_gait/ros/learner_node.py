@@ -19,6 +19,7 @@ from typing import Any
 
 import os
 import sys
+from collections import deque
 from pathlib import Path
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -97,7 +98,7 @@ class LearnerNode(Node):
         self.monitor = InputMonitor(self, extra=lambda: {
             "learned": self.learned, "step": -1 if self.last is None else self.last.step, "pid": os.getpid()})
         self.parts: dict[int, StepParts] = {}
-        self.rewards: list[float] = []
+        self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
 
         self.pub = publisher(self, contract.LEG_COMMANDS)
         subscription(self, contract.FEATURES, self.on_features)
