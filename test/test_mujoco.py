@@ -133,16 +133,36 @@ def test_bridge_node_keeps_the_contract_stamps_measured_states_and_veto(ros):
     assert node.monitor.rejected
 
 
-def test_bridge_feature_detector_and_learner_run_unchanged_through_ros(tmp_path):
+def test_bridge_feature_detector_and_learner_run_unchanged_through_ros_deterministically(tmp_path):
     import subprocess
     import sys
 
-    cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--robot", "mujoco", "--steps", "300", "--quiet",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(tmp_path / "runs")]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
-    assert "hexapod_mujoco" in proc.stdout and "steps: 300" in proc.stdout and "(finalised)" in proc.stdout
-    assert "hexapod_mujoco ready" in (tmp_path / "logs" / "hexapod_mujoco.log").read_text()
+    outputs = []
+    for run in ("a", "b"):  # the same seed twice, lockstep: the same run
+        cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--robot", "mujoco", "--steps", "300", "--quiet",
+               "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / run / "logs"),
+               "--runs-dir", str(tmp_path / run / "runs")]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+        assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+        assert "hexapod_mujoco" in proc.stdout and "steps: 300" in proc.stdout and "(finalised)" in proc.stdout
+        assert "hexapod_mujoco ready" in (tmp_path / run / "logs" / "hexapod_mujoco.log").read_text()
+        outputs.append([line for line in proc.stdout.splitlines() if line.startswith(("average reward", "commands vetoed", "gait"))])
+    assert len(outputs[0]) == 3 and outputs[0] == outputs[1]
+
+
+def test_bridge_realtime_mode_executes_at_its_rate_and_all_descend_without_commands(ros):
+    import time
+
+    odom = ros.record(contract.ODOMETRY)
+    node = ros.add(HexapodMujocoNode, parameter_overrides=[Parameter("mode", value="realtime"),
+                                                           Parameter("control_rate", value=10.0)])
+    ros.spin_until(lambda: odom, what="step 0")
+    start, t0 = node.step, time.monotonic()
+    ros.spin_for(1.5)
+    rate = (node.step - start) / (time.monotonic() - t0)
+    assert 4.0 <= rate <= 11.0  # paced by the timer (each step's physics takes a few ms)
+    assert node.monitor.rejected and all("control deadline" in k for k in node.monitor.rejected)
+    assert node.falls == 0
 
 
 def test_physics_experiment_runs_both_robots_and_the_transfer_through_ros(tmp_path):
