@@ -27,9 +27,10 @@ bench: $(STAMP)
 	$(BIN)/pv-gait bench --json bench/results.json --markdown docs/benchmarks.md
 
 # PV against SB3 DQN/PPO and XCS: installs the optional peers extra (torch CPU build) first.
+# COMPARE_ARGS="--seeds 2 --steps 2000" for a quick look; the defaults give docs/compare.md.
 compare: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
-	$(BIN)/pv-gait compare
+	$(BIN)/pv-gait compare $(COMPARE_ARGS)
 
 clean:
 	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis
