@@ -15,6 +15,7 @@ from gymnasium import spaces
 
 from hexapod_sim.model import LEG_LEFT, LEG_ROW, LEGS, N_ACTIONS, N_LEGS, describe_action
 from pv_gait.features import N_LEG_FEATURES, feature_names
+from pv_gait.learners.base import check_action
 from pv_gait.seeding import spawn_rngs
 from pv_gait.task import GaitTask, TaskConfig
 
@@ -119,10 +120,9 @@ class HexapodGaitEnv(gym.Env):
         """Execute one joint command; see the class docstring for the reward."""
         if self.task is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(action):
-            raise ValueError(f"action must be an integer in [0, {N_ACTIONS}), got {action!r}")
-        r, result = self.task.step(int(action))
-        self._last_action, self._last_reward = int(action), r
+        action = check_action(action, N_ACTIONS)  # (Discrete.contains is 10x slower)
+        r, result = self.task.step(action)
+        self._last_action, self._last_reward = action, r
         if self.task_config.n_irrelevant:
             self._draw_state = self.task.detector.rng.bit_generator.state
         features = self.task.observe()
