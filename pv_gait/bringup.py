@@ -120,15 +120,17 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
                     env: dict[str, str], log_dir: Path, record: "Path | None" = None,
-                    robot: str = "hexapod_sim") -> list[NodeProcess]:
+                    robot: str = "hexapod_sim", learner: "dict[str, object] | None" = None) -> list[NodeProcess]:
     """The node processes of one run (not started): the robot node (``hexapod_sim`` or
-    ``hexapod_mujoco``), the feature detector, the learner, and the recorder if ``record``."""
+    ``hexapod_mujoco``), the feature detector, the learner (with the extra parameters
+    ``learner``), and the recorder if ``record``."""
     # The simulator keeps its step counter and the learner its checkpoint in the
     # log directory, so that a node restarted by `watch` carries on.
     overrides: dict[str, dict[str, object]] = {
         robot: {"seed": seed, "max_steps": steps, "mode": mode, "state_file": str(log_dir / f"{robot}.state")},
         "feature_detector": {"seed": seed},
-        "learner": {"seed": seed, "algorithm": algorithm, "checkpoint": str(log_dir / "learner.npz"), "resume": True},
+        "learner": {"seed": seed, "algorithm": algorithm, "checkpoint": str(log_dir / "learner.npz"), "resume": True,
+                    **(learner or {})},
     }
     if record is not None:
         overrides["recorder"] = {"output": str(record)}

@@ -153,10 +153,9 @@ class Campaign:
     kill_steps: list[tuple[int, str]]
     repeats: int
     n_irrelevant: int = 0
-    node: Any = None
     publishers: dict[str, Any] = field(default_factory=dict)
     rejected: dict[str, int] = field(default_factory=dict)
-    progress: list[tuple[float, int, int, int]] = field(default_factory=list)  # (time, pid, learned, step)
+    progress: list[tuple[float, int, int]] = field(default_factory=list)  # the learner's (time, learned, step)
     tried: dict[str, int] = field(default_factory=dict)
     baseline: "dict[str, int] | None" = None
     rejected_by_injection: "dict[str, int] | None" = None
@@ -168,7 +167,6 @@ class Campaign:
         from pv_gait.ros import contract
         from pv_gait.ros.node_support import publisher
 
-        self.node = node
         topics = {"joint_states": contract.JOINT_STATES, "features": contract.FEATURES, "odometry": contract.ODOMETRY,
                   "stability": contract.STABILITY, "leg_commands": contract.LEG_COMMANDS}
         self.publishers = {key: publisher(node, topic) for key, topic in topics.items()}
@@ -181,7 +179,7 @@ class Campaign:
             name = status.name[: -len(": inputs")]
             self.rejected[name] = int(values.get("rejected", 0))
             if name == "learner" and "learned" in values:
-                self.progress.append((time.monotonic(), int(values["pid"]), int(values["learned"]), int(values["step"])))
+                self.progress.append((time.monotonic(), int(values["learned"]), int(values["step"])))
 
     def tick(self, log: RunLog, processes: list[NodeProcess]) -> None:
         now = time.monotonic()
@@ -198,7 +196,7 @@ class Campaign:
         elif self.phase == "kills" and self._recovered(log, now):
             done = {(f.scheduled, f.node) for f in self.faults}
             for step, name in self.kill_steps:
-                if (step, name) not in done and log.last_step >= max(step, self._earliest(log)):
+                if (step, name) not in done and log.last_step >= max(step, self._earliest()):
                     proc = next(p for p in processes if p.name == name)
                     if proc.alive:
                         self.faults.append(Fault(name, step, log.last_step, now, before=self.sample(before=now)))
@@ -206,7 +204,7 @@ class Campaign:
                         proc.proc.wait(10)
                     break
 
-    def _earliest(self, log: RunLog) -> int:
+    def _earliest(self) -> int:
         """Kills come at least KILL_SPACING steps apart, however late the previous one was."""
         return self.faults[-1].step + KILL_SPACING if self.faults else 0
 
@@ -217,11 +215,11 @@ class Campaign:
             return True
         last = self.faults[-1]
         return (log.last_step >= last.step + RECOVERY_STEPS
-                and any(t > last.time + 1.0 and step >= last.step + RECOVERY_STEPS // 2 for t, _, _, step in self.progress))
+                and any(t > last.time + 1.0 and step >= last.step + RECOVERY_STEPS // 2 for t, _, step in self.progress))
 
     def sample(self, before: float) -> "tuple[int, int] | None":
         """(learned, step) of the learner's last status before ``before``."""
-        samples = [(learned, step) for t, _, learned, step in self.progress if t <= before and step >= 0]
+        samples = [(learned, step) for t, learned, step in self.progress if t <= before and step >= 0]
         return samples[-1] if samples else None
 
 
@@ -245,9 +243,8 @@ def run_campaign(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir or Path(".ros") / "fault" / stamp)
     log_dir.mkdir(parents=True, exist_ok=True)
     bag = Path(args.runs_dir) / f"fault-{stamp}"
-    processes = bringup.graph_processes(params_file, params.seed, params.algorithm, args.steps, "lockstep", env, log_dir, bag)
-    learner = next(p for p in processes if p.name == "learner")
-    learner.argv += ["-p", f"checkpoint_every:={args.checkpoint_every}"]
+    processes = bringup.graph_processes(params_file, params.seed, params.algorithm, args.steps, "lockstep", env, log_dir, bag,
+                                        learner={"checkpoint_every": args.checkpoint_every})
     span = args.steps - args.inject_at
     kill_steps = [(args.inject_at + span * (i + 1) // (len(KILL_ORDER) + 1), name) for i, name in enumerate(KILL_ORDER)]
     campaign = Campaign(args.inject_at, kill_steps, args.repeats, params.task.n_irrelevant)
@@ -262,7 +259,7 @@ def run_campaign(args: argparse.Namespace) -> int:
     _, extra = load_checkpoint(log_dir / "learner.npz")  # saved by the learner at shutdown
     final = (int(extra["learned"]), int(extra["step"]))
     final_gap = gap(log, *final)
-    kill_times = _kill_times(campaign)
+    kill_times = [f.time for f in campaign.faults]
     for i, fault in enumerate(campaign.faults):
         proc = next(p for p in processes if p.name == fault.node)
         following = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step
@@ -273,13 +270,10 @@ def run_campaign(args: argparse.Namespace) -> int:
     return _print_summary(args, campaign, log, final_gap, codes, parts, (log_dir / "learner.log").read_text(errors="replace"))
 
 
-def _kill_times(campaign: Campaign) -> list[float]:
-    """When each fault happened (monotonic time of the kill)."""
-    return [f.time for f in campaign.faults]
-
-
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, final_gap: int,
                    codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]], learner_log: str) -> int:
+    from pv_gait.bag.analysis import load_run
+
     ok = True
     unseen = set(log.odometry) ^ set(log.vetoed)
     print(f"steps: {log.last_step}; watcher reports incomplete for {len(unseen)} steps")
@@ -316,24 +310,12 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: RunLog, fi
         if readable is None:
             ok = False
         else:
-            recorded |= _recorded_steps(readable)
+            recorded |= set(load_run(readable).odometry)  # the steps whose odometry is in the bag
     print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded "
           f"({len(set(log.odometry) - recorded)} published while the recorder was down)")
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
     return 0 if ok else 1
-
-
-def _recorded_steps(bag: Path) -> set[int]:
-    """Steps whose odometry is in a bag."""
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message
-
-    from pv_gait.bag.rosbag import read_messages
-    from pv_gait.ros import contract
-
-    return {contract.stamp_step(deserialize_message(m.data, Odometry).header.stamp)
-            for m in read_messages(bag, {contract.ODOMETRY})}
 
 
 def cmd_fault(args: argparse.Namespace) -> int:

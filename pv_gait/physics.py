@@ -39,10 +39,7 @@ def graph_run(name: str, robot: str, seed: int, steps: int, out: Path, domain_id
         shutil.rmtree(bag)
     env = bringup.ros_environment(domain_id)
     processes = bringup.graph_processes(config_dir() / "paper.yaml", seed, algorithm, steps, "lockstep", env, log_dir,
-                                        bag, robot=robot)
-    for proc in processes:
-        if proc.name == "learner" and learner:
-            proc.argv += [a for k, v in learner.items() for a in ("-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}")]
+                                        bag, robot=robot, learner=learner)
     args = argparse.Namespace(quiet=True, max_restarts=0, stall_timeout=60.0)
     start = time.perf_counter()
     try:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import os
 import sys
 from collections import deque
 from pathlib import Path
@@ -96,7 +95,7 @@ class LearnerNode(Node):
         self.learned = self.resumed_from
         self.last: "Decision | None" = None
         self.monitor = InputMonitor(self, extra=lambda: {
-            "learned": self.learned, "step": -1 if self.last is None else self.last.step, "pid": os.getpid()})
+            "learned": self.learned, "step": -1 if self.last is None else self.last.step})
         self.parts: dict[int, StepParts] = {}
         self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
 
