@@ -17,16 +17,17 @@ import json
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pv_gait.experiments import BIN, CROSSING_WINDOW, FINAL_FRACTION, software_versions
+from pv_gait.experiments import (
+    BIN, CROSSING_WINDOW, FINAL_FRACTION, bin_rewards, final_means, software_versions, steps_to_90pct)
 from pv_gait.learners.base import GreedyPolicy
 from pv_gait.runner import make_env, run
-from pv_gait.stats import first_crossing, mean_ci95
+from pv_gait.stats import mean_ci95
 from pv_gait.task import OPTIMAL_AVERAGE, TaskConfig
 
 #: The project's own learners (run through pv_gait.runner).
@@ -60,7 +61,6 @@ class Outcome:
     seconds: float
     memory: dict[str, int]
     greedy: float
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
@@ -76,23 +76,18 @@ def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
     return total / steps
 
 
-def _bin(rewards: np.ndarray) -> np.ndarray:
-    usable = rewards.size - rewards.size % BIN
-    return rewards[:usable].reshape(-1, BIN).mean(axis=1)
-
-
 def run_job(job: Job) -> Outcome:
     """Run one job (in a worker process)."""
     if job.learner in OWN:
         result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k))
         greedy = GreedyPolicy(result.learner)
         score = evaluate(lambda obs: greedy.act(obs.view(bool)), job.k, job.seed)
-        return Outcome(job, _bin(result.rewards), result.seconds, {"values": result.values_stored}, score)
+        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score)
     from pv_gait.peers import run_peer
 
     peer = run_peer(job.learner, dict(job.params), job.seed, job.k, job.steps)
     score = evaluate(peer.policy, job.k, job.seed)
-    return Outcome(job, _bin(peer.rewards), peer.seconds, peer.memory, score)
+    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score)
 
 
 def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
@@ -113,11 +108,6 @@ def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
     return out
 
 
-def _final(binned: np.ndarray) -> float:
-    n = max(1, int(round(binned.size * FINAL_FRACTION)))
-    return float(binned[-n:].mean())
-
-
 def tune(peers: list[str], steps: int, seeds: int, workers: int, progress: bool) -> dict[str, Any]:
     """Pick each peer's best candidate by online final reward on the tuning seeds (K = 0)."""
     from pv_gait.peers import CANDIDATES
@@ -129,7 +119,7 @@ def tune(peers: list[str], steps: int, seeds: int, workers: int, progress: bool)
     for p in peers:
         scores = []
         for i, c in enumerate([{}] + CANDIDATES[p]):
-            finals = [_final(o.binned) for o in outcomes if o.job.learner == p and o.job.setting == f"candidate{i}"]
+            finals = [final_means(o.binned) for o in outcomes if o.job.learner == p and o.job.setting == f"candidate{i}"]
             scores.append({"params": c, "online_final_mean": round(float(np.mean(finals)), 3)})
         best = max(range(len(scores)), key=lambda i: scores[i]["online_final_mean"])
         report[p] = {"tried": scores, "chosen": scores[best]["params"],
@@ -145,15 +135,14 @@ def summarise(outcomes: list[Outcome]) -> list[dict[str, Any]]:
         group = sorted((o for o in outcomes if (o.job.k, o.job.learner, o.job.setting) == (k, learner, setting)),
                        key=lambda o: o.job.seed)
         curves = np.stack([o.binned for o in group])
-        online, online_ci = mean_ci95(np.array([_final(c) for c in curves]))
+        online, online_ci = mean_ci95(final_means(curves))
         greedy, greedy_ci = mean_ci95(np.array([o.greedy for o in group]))
-        crossing = first_crossing(curves.mean(axis=0), 0.9 * OPTIMAL_AVERAGE, CROSSING_WINDOW // BIN)
         rows.append({
             "n_irrelevant": k, "learner": learner, "setting": setting, "seeds": len(group),
             "steps": group[0].job.steps, "params": dict(group[0].job.params),
             "online_final_mean": round(float(online), 3), "online_final_ci95": round(float(online_ci), 3),
             "greedy_mean": round(float(greedy), 3), "greedy_ci95": round(float(greedy_ci), 3),
-            "steps_to_90pct": None if crossing is None else crossing * BIN,
+            "steps_to_90pct": steps_to_90pct(curves),
             "seconds_median": round(float(np.median([o.seconds for o in group])), 2),
             "memory": {key: int(np.median([o.memory[key] for o in group])) for key in group[0].memory},
             "curve_mean": [round(float(v), 3) for v in curves.mean(axis=0)],

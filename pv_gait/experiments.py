@@ -32,6 +32,24 @@ CROSSING_WINDOW = 1000
 FINAL_FRACTION = 0.1
 
 
+def bin_rewards(rewards: np.ndarray) -> np.ndarray:
+    """Mean reward of each complete bin of BIN steps (a trailing partial bin is dropped)."""
+    usable = rewards.size - rewards.size % BIN
+    return rewards[:usable].reshape(-1, BIN).mean(axis=1)
+
+
+def final_means(curves: np.ndarray) -> np.ndarray:
+    """Mean of the last FINAL_FRACTION of each binned curve (the last axis): the "final" reward."""
+    n_final = max(1, int(round(curves.shape[-1] * FINAL_FRACTION)))
+    return curves[..., -n_final:].mean(axis=-1)
+
+
+def steps_to_90pct(curves: np.ndarray) -> "int | None":
+    """First step at which the CROSSING_WINDOW moving average of the seeds' mean curve reaches 90% of the optimum."""
+    crossing = first_crossing(curves.mean(axis=0), 0.9 * OPTIMAL_AVERAGE, CROSSING_WINDOW // BIN)
+    return None if crossing is None else crossing * BIN
+
+
 @dataclass(frozen=True)
 class Arm:
     """One curve of a figure: an algorithm with its configuration."""
@@ -81,8 +99,7 @@ def _run_one(job: tuple[Arm, int, int]) -> ArmRun:
     arm, seed, steps = job
     steps *= arm.steps_factor
     result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q)
-    binned = result.rewards[: steps - steps % BIN].reshape(-1, BIN).mean(axis=1)
-    return ArmRun("", arm.label, seed, binned, result.vetoes, result.values_stored, result.seconds, steps)
+    return ArmRun("", arm.label, seed, bin_rewards(result.rewards), result.vetoes, result.values_stored, result.seconds, steps)
 
 
 def memory_table() -> list[dict[str, Any]]:
@@ -102,16 +119,13 @@ def summarise(runs: list[ArmRun], horizon: int) -> dict[str, dict[str, Any]]:
     for label in dict.fromkeys(r.label for r in runs):
         group = sorted((r for r in runs if r.label == label), key=lambda r: r.seed)
         curves = np.stack([r.binned for r in group])
-        n_final = max(1, int(round(curves.shape[1] * FINAL_FRACTION)))
-        finals = curves[:, -n_final:].mean(axis=1)
-        mean, half = mean_ci95(finals)
-        crossing = first_crossing(curves.mean(axis=0), 0.9 * OPTIMAL_AVERAGE, CROSSING_WINDOW // BIN)
+        mean, half = mean_ci95(final_means(curves))
         out[label] = {
             "steps": group[0].steps,
             "seeds": len(group),
             "final_mean": round(float(mean), 3),
             "final_ci95": None if np.isnan(half) else round(float(half), 3),
-            "steps_to_90pct": None if crossing is None else crossing * BIN,
+            "steps_to_90pct": steps_to_90pct(curves),
             "values_stored": group[0].values_stored,
             "vetoes_per_1000_steps": round(1000 * float(np.mean([r.vetoes / r.steps for r in group])), 2),
             "steps_per_second": round(float(np.median([r.steps / r.seconds for r in group]))),

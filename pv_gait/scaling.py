@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.experiments import BIN, CROSSING_WINDOW, FINAL_FRACTION, Arm, _run_one, software_versions
+from pv_gait.experiments import Arm, _run_one, final_means, software_versions, steps_to_90pct
 from pv_gait.learners import PVConfig
-from pv_gait.stats import first_crossing, mean_ci95
-from pv_gait.task import OPTIMAL_AVERAGE, TaskConfig
+from pv_gait.stats import mean_ci95
+from pv_gait.task import TaskConfig
 
 K_VALUES = (0, 6, 24, 100, 500)
 MU_VALUES = (24, 64, 124, 256, 512)
@@ -49,12 +49,10 @@ def scaling_arms() -> list[tuple[str, Any, Arm]]:
 
 def _summary(runs: list, steps: int) -> dict[str, Any]:
     curves = np.stack([r.binned for r in runs])
-    n_final = max(1, int(round(curves.shape[1] * FINAL_FRACTION)))
-    mean, half = mean_ci95(curves[:, -n_final:].mean(axis=1))
-    crossing = first_crossing(curves.mean(axis=0), 0.9 * OPTIMAL_AVERAGE, CROSSING_WINDOW // BIN)
+    mean, half = mean_ci95(final_means(curves))
     rates = [r.steps / r.seconds for r in runs]
     return {"final_mean": round(float(mean), 3), "final_ci95": None if np.isnan(half) else round(float(half), 3),
-            "steps_to_90pct": None if crossing is None else crossing * BIN,
+            "steps_to_90pct": steps_to_90pct(curves),
             "steps_per_second": round(float(np.median(rates))), "us_per_step": round(1e6 / float(np.median(rates)), 1),
             "values_stored": runs[0].values_stored, "seeds": len(runs)}
 
