@@ -98,6 +98,11 @@ class PhysicsConfig:
                         foot_lateral=1000.0 * (self.hip_lateral + self.reach), stability_margin=self.stability_margin)
 
     @property
+    def step_time(self) -> float:
+        """Physics time of one control step (the three phases)."""
+        return self.lift_time + self.swing_time + self.lower_time
+
+    @property
     def stand_height(self) -> float:
         """Height of the body centre with every foot on the ground and the lift joints at 0."""
         return self.leg_height + self.foot_radius
@@ -290,12 +295,6 @@ class MujocoHexapod:
             ctrl[actuators] = start + (target - start) * (1.0 - math.cos(math.pi * k / chunks)) / 2.0
             self._run(seconds / chunks)
 
-    @property
-    def step_time(self) -> float:
-        """Physics time of one control step (the three phases)."""
-        c = self.config
-        return c.lift_time + c.swing_time + c.lower_time
-
     def reset(self, positions: "np.ndarray | list[float] | None" = None) -> None:
         """Stand the robot upright where it is, all feet down, at ``positions`` (mm) or random ones."""
         half = self.geometry.half_swing
@@ -316,22 +315,36 @@ class MujocoHexapod:
         self._run(self.config.settle_time)
         self.max_tilt, self.min_height = self.tilt, self.height
 
-    def plan(self, action: int) -> "tuple[list[float], list[bool], float] | None":
-        """The kinematic outcome of ``action`` from the measured state (None: unstable)."""
-        return transition(self.positions.tolist(), self.in_air.tolist(), action, self.geometry)
+    def pose(self, alpha: np.ndarray, lift: np.ndarray) -> None:
+        """Put the joints at these angles, the body upright at the origin, without running
+        the physics (to draw a measured configuration)."""
+        d = self.data
+        d.qpos[0:3] = (0.0, 0.0, self.config.stand_height)
+        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._alpha_q] = alpha
+        d.qpos[self._beta_q] = lift
+        self._mj.mj_forward(self.model, d)
+
+    def plan(self, action: int, positions: "np.ndarray | None" = None,
+             in_air: "np.ndarray | None" = None) -> "tuple[list[float], list[bool], float] | None":
+        """The kinematic outcome of ``action`` from the measured state, or from ``positions``
+        and ``in_air`` already measured (None: unstable)."""
+        positions = self.positions if positions is None else positions
+        in_air = self.in_air if in_air is None else in_air
+        return transition(positions.tolist(), in_air.tolist(), action, self.geometry)
 
     def step(self, action: int) -> StepResult:
         """Check, then execute ``action`` as a timed motion; report what was measured."""
         lift = np.array(leg_mask(action))
         self.max_tilt, self.min_height = self.tilt, self.height
-        outcome = self.plan(action)
-        if outcome is None and self.veto:
-            self._run(self.step_time)  # a vetoed command: the robot holds its pose for the step
-            return StepResult(advance=0.0, vetoed=True)
-        in_air = self.in_air
-        # veto disabled and unstable: the legs move as commanded, whatever happens
-        target = np.where(lift, self.geometry.half_swing, self.positions) if outcome is None else np.asarray(outcome[0])
+        positions, in_air = self.positions, self.in_air  # measured once: the check and the motion use the same state
+        outcome = self.plan(action, positions, in_air)
         c = self.config
+        if outcome is None and self.veto:
+            self._run(c.step_time)  # a vetoed command: the robot holds its pose for the step
+            return StepResult(advance=0.0, vetoed=True)
+        # veto disabled and unstable: the legs move as commanded, whatever happens
+        target = np.where(lift, self.geometry.half_swing, positions) if outcome is None else np.asarray(outcome[0])
         start_x = self.body_x
         landing = in_air & ~lift
         self._move(self._beta_u[lift], np.full(int(lift.sum()), LIFT_UP), c.lift_time)  # 1: stepping legs lift

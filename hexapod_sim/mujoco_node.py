@@ -30,7 +30,7 @@ class HexapodMujocoNode(HexapodSimNode):
 
     NODE_NAME = "hexapod_mujoco"
     #: realtime: physics time = wall time
-    DEFAULT_RATE = 1.0 / (_DEFAULTS.lift_time + _DEFAULTS.swing_time + _DEFAULTS.lower_time)
+    DEFAULT_RATE = 1.0 / _DEFAULTS.step_time
 
     def make_robot(self, rng: Any) -> MujocoHexapod:
         config = replace(

@@ -15,9 +15,9 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")  # read by mujoco when it is first imported
 
 
-def snapshot(alpha: np.ndarray, lift: np.ndarray, x: float, path: "str | Path", size: tuple[int, int] = (360, 480)) -> "str | None":
-    """Render the robot with these joint angles at forward position ``x`` (m) into a PNG.
-    Returns None on success, else why it could not render."""
+def snapshot(alpha: np.ndarray, lift: np.ndarray, path: "str | Path", size: tuple[int, int] = (360, 480)) -> "str | None":
+    """Render the robot with these joint angles (at the origin, where the floor is drawn) into
+    a PNG. Returns None on success, else why it could not render."""
     try:
         import matplotlib
 
@@ -28,17 +28,12 @@ def snapshot(alpha: np.ndarray, lift: np.ndarray, x: float, path: "str | Path", 
         from hexapod_sim.mujoco_model import MujocoHexapod
 
         robot = MujocoHexapod(np.random.default_rng(0))
-        d = robot.data
-        d.qpos[0:3] = (x, 0.0, robot.config.stand_height)
-        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
-        d.qpos[robot._alpha_q] = alpha
-        d.qpos[robot._beta_q] = lift
-        mujoco.mj_forward(robot.model, d)
+        robot.pose(alpha, lift)
         camera = mujoco.MjvCamera()
-        camera.lookat[:] = (x, 0.0, 0.04)
+        camera.lookat[:] = (0.0, 0.0, 0.04)
         camera.distance, camera.azimuth, camera.elevation = 0.55, 140.0, -25.0
         with mujoco.Renderer(robot.model, *size) as renderer:
-            renderer.update_scene(d, camera=camera)
+            renderer.update_scene(robot.data, camera=camera)
             image = renderer.render()
         plt.imsave(str(path), image)
         return None

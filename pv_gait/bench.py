@@ -134,11 +134,12 @@ def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
             for a in actions:
                 robot.step(a)
             rates[case].append(steps / (time.perf_counter() - t))
-            physics = (robot.physics_steps - before) // steps if case == "tripod gait" else physics
+            if case == "tripod gait":  # every step executed: the physics of one control step
+                physics = (robot.physics_steps - before) // steps
     out: dict[str, Any] = {case: {"median": float(np.median(r)), "min": float(np.min(r)), "max": float(np.max(r))}
                            for case, r in rates.items()}
     out["physics_steps_per_control_step"] = int(physics)
-    out["physics_seconds_per_control_step"] = robot.step_time
+    out["physics_seconds_per_control_step"] = robot.config.step_time
     return out
 
 

@@ -75,7 +75,7 @@ def last_step_snapshot(bag: Path, path: Path) -> str:
     if last is None:
         return "no joint states in the bag"
     legs = contract.parse_joint_states(deserialize_message(last.data, JointState))
-    problem = snapshot(legs.alpha, legs.lift, 0.0, path)  # drawn at the origin, where the floor is drawn
+    problem = snapshot(legs.alpha, legs.lift, path)
     return str(path) if problem is None else f"not rendered: {problem}"
 
 
