@@ -107,11 +107,9 @@ def run(
             # New posture: the learner never sees this step's outcome, so it
             # does not learn across a reset the action did not cause.
             obs, _ = env.reset()
-            next_features = obs.view(bool)
-        else:
-            next_features = obs.view(bool)
-            if learn:
-                learner.learn(features, action, r, next_features)
+        next_features = obs.view(bool)
+        if learn and not truncated:
+            learner.learn(features, action, r, next_features)
         rewards[t] = r
         actions[t] = action
         vetoes += info["vetoed"]

@@ -107,7 +107,3 @@ class GaitTask:
         result = self.robot.step(action)
         previous, self.odometry_m = self.odometry_m, self.odometry_m + result.advance / UNITS_PER_METRE
         return reward_from_odometry(previous, self.odometry_m, result.vetoed), result
-
-    def is_reset_step(self, t: int) -> bool:
-        """True if the posture is renewed after the ``t``-th step (counting from 0)."""
-        return bool(self.config.reset_every) and (t + 1) % self.config.reset_every == 0
