@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.bag.analysis import load_run
-from pv_gait.learners import PartialViewLearner
+from pv_gait.learners import Learner, PartialViewLearner
 from pv_gait.runner import run
 from pv_gait.seeding import spawn_rngs
 from pv_gait.stats import mean_ci95
@@ -32,13 +32,27 @@ ARMS = ("scratch", "warm_recorded_target", "warm_max_target")
 EARLY = 1000
 
 
+def learn_from_recording(learner: Learner, transitions: list, bootstrap_on_recorded: bool = True) -> int:
+    """Feed recorded (features, action, reward, next features, next action) transitions to
+    ``learner`` without acting; returns how many it learned. With ``bootstrap_on_recorded`` a
+    transition whose next action was not recorded is skipped (nothing to bootstrap on), and a
+    PV learner bootstraps on the recorded next action; otherwise on its best action."""
+    learned = 0
+    for features, action, reward, next_features, next_action in transitions:
+        if bootstrap_on_recorded and next_action is None:
+            continue
+        if bootstrap_on_recorded and isinstance(learner, PartialViewLearner):
+            learner.learn(features, action, reward, next_features, next_action)
+        else:
+            learner.learn(features, action, reward, next_features)
+        learned += 1
+    return learned
+
+
 def warm_learner(transitions: list, seed: int, bootstrap_on_recorded: bool = True) -> PartialViewLearner:
     """A PV learner (the learner stream of ``seed``) trained off-policy on recorded transitions."""
     learner = PartialViewLearner(24, 64, spawn_rngs(seed)["learner"])
-    for features, action, reward, next_features, next_action in transitions:
-        if bootstrap_on_recorded and next_action is None:
-            continue  # the recording ends here: nothing to bootstrap on
-        learner.learn(features, action, reward, next_features, next_action if bootstrap_on_recorded else None)
+    learn_from_recording(learner, transitions, bootstrap_on_recorded)
     return learner
 
 

@@ -124,20 +124,16 @@ class LearnerNode(Node):
     def _warm_start(self, bag: Path) -> None:
         from pv_gait.bag.analysis import load_run
         from pv_gait.bag.rosbag import BagError
+        from pv_gait.warmstart import learn_from_recording
 
         try:
             transitions = load_run(bag).transitions_with_next_action()
         except (BagError, OSError) as exc:
             raise ValueError(f"warm_start_bag {bag}: {exc}") from None
-        recorded = [t for t in transitions if t[4] is not None]
-        if recorded and len(recorded[0][0]) != len(self.names):
-            raise ValueError(f"warm_start_bag {bag}: {len(recorded[0][0])} features, this learner has {len(self.names)}")
-        for features, action, reward, next_features, next_action in recorded:
-            if isinstance(self.learner, PartialViewLearner):
-                self.learner.learn(features, action, reward, next_features, next_action)
-            else:
-                self.learner.learn(features, action, reward, next_features)
-        self.get_logger().info(f"warm start: learned {len(recorded)} transitions from {bag}")
+        if transitions and len(transitions[0][0]) != len(self.names):
+            raise ValueError(f"warm_start_bag {bag}: {len(transitions[0][0])} features, this learner has {len(self.names)}")
+        learned = learn_from_recording(self.learner, transitions)
+        self.get_logger().info(f"warm start: learned {learned} transitions from {bag}")
 
     def save(self) -> None:
         """Write the checkpoint (atomically) if one is configured."""
