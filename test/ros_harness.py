@@ -52,7 +52,8 @@ class RosHarness:
         return node
 
     def record(self, topic: str) -> list:
-        self.probe.create_subscription(contract.TOPIC_TYPES[topic], topic, self.received[topic].append, contract.TOPIC_QOS[topic])
+        self.probe.create_subscription(contract.TOPIC_TYPES[topic], topic, self.received[topic].append,
+                                       contract.reader_qos(topic, monitor=True))
         return self.received[topic]
 
     def publish(self, topic: str, msg) -> None:

@@ -28,6 +28,28 @@ def params(**values) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
+# -- the contract's QoS -------------------------------------------------------------
+
+def test_a_monitor_that_matches_the_learner_late_gets_every_command_and_a_robot_reader_no_old_ones(ros):
+    from rclpy.node import Node
+
+    from pv_gait.ros.node_support import publisher, subscription
+
+    learner = ros.add(lambda context: Node("qos_test_learner", context=context))
+    pub = publisher(learner, contract.LEG_COMMANDS)
+    for step in range(50):  # published before anybody listens, as by a learner a watcher discovers late
+        pub.publish(contract.command_msg(step, step % 64))
+    late = ros.add(lambda context: Node("qos_test_late", context=context))
+    monitor, robot = [], []
+    subscription(late, contract.LEG_COMMANDS, monitor.append, monitor=True)
+    subscription(late, contract.LEG_COMMANDS, robot.append)
+    ros.spin_until(lambda: pub.get_subscription_count() >= 2, what="both readers matched")
+    pub.publish(contract.command_msg(50, 7))
+    ros.spin_until(lambda: len(monitor) >= 51 and len(robot) >= 1, what="the commands")
+    ros.spin_for(0.3)
+    assert [contract.parse_command(m) for m in monitor] == [(k, k % 64) for k in range(50)] + [(50, 7)]
+    assert [contract.parse_command(m) for m in robot] == [(50, 7)]
+
 
 # -- hexapod_sim --------------------------------------------------------------------
 

@@ -67,15 +67,38 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
-#: Subscribers that watch a whole run (bringup's watcher, the fault campaign, soaks): the
-#: same reliability, with a reader history deep enough that a watcher that falls behind
-#: for minutes on a loaded machine loses nothing (DDS keeps receiving while Python is busy).
-MONITOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+#: Commands: the same, but the learner's writer is transient local. The learner is
+#: started last (in lockstep nothing moves without it), so a watcher or the recorder
+#: may discover its writer only after the first commands are out -- on a loaded
+#: machine that took 230 steps once. A transient-local writer hands a late reader its
+#: history (up to 1000 commands) when they match. Only monitors ask for it: the robot
+#: and every other node of the loop read volatile (see reader_qos), so a restarted
+#: robot never receives old commands.
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: Reader history of subscribers that watch a whole run (bringup's watcher, the
+#: recorder, the fault campaign, soaks): deep enough that a watcher that falls behind
+#: for minutes on a loaded machine loses nothing (DDS keeps receiving while Python is busy).
+MONITOR_DEPTH = 100_000
+
+#: The QoS each topic is offered with (publishers).
 TOPIC_QOS: dict[str, QoSProfile] = {name: STEP_QOS for name in TOPIC_TYPES}
+TOPIC_QOS[LEG_COMMANDS] = COMMAND_QOS
 TOPIC_QOS[CLOCK] = CLOCK_QOS
 TOPIC_QOS[DIAGNOSTICS] = DIAGNOSTICS_QOS
+
+
+def reader_qos(topic: str, monitor: bool = False) -> QoSProfile:
+    """The QoS a subscriber of ``topic`` requests: the offered reliability, volatile
+    for the nodes of the loop (they act on the current step only), and for a
+    ``monitor`` the deep history of MONITOR_DEPTH and the offered durability, so that
+    it also receives what was published before it matched."""
+    offered = TOPIC_QOS[topic]
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=MONITOR_DEPTH if monitor else offered.depth,
+                      reliability=offered.reliability,
+                      durability=offered.durability if monitor else DurabilityPolicy.VOLATILE)
+
 
 # -- units -------------------------------------------------------------------------
 

@@ -32,10 +32,9 @@ def publisher(node: Node, topic: str):
 
 
 def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False):
-    """A subscription to a contract topic, with the contract's type and QoS (``monitor``:
-    the deep reader history of contract.MONITOR_QOS, for watchers of a whole run)."""
-    qos = contract.MONITOR_QOS if monitor else contract.TOPIC_QOS[topic]
-    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, qos)
+    """A subscription to a contract topic, with the contract's type and reader QoS
+    (``monitor``: for watchers of a whole run, see contract.reader_qos)."""
+    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.reader_qos(topic, monitor))
 
 
 def declare(node: Node, name: str, default: Any, description: str,

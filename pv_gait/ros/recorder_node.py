@@ -6,9 +6,12 @@ receive time, through pv_gait.bag.rosbag.BagWriter. The offered QoS of each
 topic comes from discovery (the publishers' profiles), as rosbag2 does.
 
 Once it has received the robot's first joint states, odometry and stability
-report it publishes a status ``recorder: recording`` on /diagnostics (and
-then every second with the counts), which ``pv-gait bringup`` waits for
-before it starts the learner, so no step is missed. On Ctrl-C / SIGTERM the
+report and the feature detector's first features (both re-publish step 0
+until the learner answers) it publishes a status ``recorder: recording`` on
+/diagnostics (and then every second with the counts), which ``pv-gait
+bringup`` waits for before it starts the learner; the learner's commands are
+offered transient local, so those published before the recorder matched the
+learner are delivered too. No step is missed. On Ctrl-C / SIGTERM the
 bag is finalised (summary, index, metadata.yaml); after a SIGKILL,
 ``pv-gait bag recover`` gets back every complete chunk.
 """
@@ -29,7 +32,7 @@ from pv_gait.ros import contract
 from pv_gait.ros.node_support import declare, publisher, run_node
 
 RECORDER_STATUS = "recorder: recording"
-_NEEDED = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY)
+_NEEDED = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY, contract.FEATURES)
 
 
 def type_name(msg_class: type) -> str:
@@ -59,7 +62,8 @@ class RecorderNode(Node):
         self.status_pub = publisher(self, contract.DIAGNOSTICS)
         self.seen: dict[str, int] = {}
         for topic, msg_type in contract.TOPIC_TYPES.items():
-            self.create_subscription(msg_type, topic, self._callback(topic, msg_type), contract.TOPIC_QOS[topic], raw=True)
+            self.create_subscription(msg_type, topic, self._callback(topic, msg_type),
+                                     contract.reader_qos(topic, monitor=True), raw=True)
         self.create_timer(1.0, self.publish_status)
         self.get_logger().info(f"recorder ready: {len(contract.TOPIC_TYPES)} topics into {self.output}")
 
@@ -78,7 +82,7 @@ class RecorderNode(Node):
 
     @property
     def ready(self) -> bool:
-        """True once the robot's per-step topics are being recorded."""
+        """True once the per-step topics of the robot and the feature detector are being recorded."""
         return all(t in self.seen for t in _NEEDED)
 
     def publish_status(self) -> None:
