@@ -273,6 +273,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
     from tqdm import tqdm
 
     from pv_gait.ros import contract
@@ -280,7 +281,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     from pv_gait.ros.recorder_node import RECORDER_STATUS
 
     log = RunLog()
-    rclpy.init(args=None)
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)  # see stop_requested
     node = Node("pv_gait_bringup")
 
     def on_odom(msg) -> None:
@@ -320,13 +321,26 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
     recording = any(p.name == "recorder" for p in processes)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+
+    # Ctrl-C / SIGTERM only set a flag that the loop checks between two spins. With
+    # rclpy's handlers the context was shut down at any moment, and a call into rclpy
+    # that was under way then failed with a pybind11 conversion error instead of a clean
+    # stop (seen once in CI).
+    stop_requested: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop_requested.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def spin() -> None:
+        if stop_requested:
+            raise KeyboardInterrupt
+        executor.spin_once(timeout_sec=0.05)
+
     bar = tqdm(total=steps, unit="step", disable=args.quiet)
     last_change, last_seen = time.monotonic(), -1
     try:
-        start_graph(processes, lambda: executor.spin_once(timeout_sec=0.05),
-                    lambda: 0 in log.odometry and 0 in log.vetoed and (log.recording or not recording))
+        start_graph(processes, spin, lambda: 0 in log.odometry and 0 in log.vetoed and (log.recording or not recording))
         while log.last_step < steps or log.last_step not in log.vetoed:  # the last step's report too
-            executor.spin_once(timeout_sec=0.05)
+            spin()
             done = log.last_step
             if done != last_seen:
                 last_seen, last_change = done, time.monotonic()
@@ -349,6 +363,8 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return log
 
 
