@@ -13,6 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from pv_gait.ros import contract
+from pv_gait.ros.node_support import subscription
 
 
 _CONTEXT: "Context | None" = None
@@ -52,8 +53,7 @@ class RosHarness:
         return node
 
     def record(self, topic: str) -> list:
-        self.probe.create_subscription(contract.TOPIC_TYPES[topic], topic, self.received[topic].append,
-                                       contract.reader_qos(topic, monitor=True))
+        subscription(self.probe, topic, self.received[topic].append, monitor=True)
         return self.received[topic]
 
     def publish(self, topic: str, msg) -> None:

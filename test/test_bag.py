@@ -251,8 +251,7 @@ def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
     span = (recorded[-1].log_time_ns - recorded[0].log_time_ns) / 1e9
     received: list[tuple[float, bytes]] = []
     ros = RosHarness()
-    ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
-                                  lambda data: received.append((time.perf_counter(), data)), contract.STEP_QOS, raw=True)
+    subscription(ros.probe, contract.ODOMETRY, lambda data: received.append((time.perf_counter(), data)), raw=True)
     import threading
 
     # A bag of the first 300 odometry messages only, replayed at twice the speed.

@@ -16,6 +16,7 @@ import pytest
 from pv_gait.bringup import NodeProcess, RunLog, node_command, ros_environment, start_graph
 from pv_gait.params import config_dir
 from pv_gait.ros import contract
+from pv_gait.ros.node_support import subscription
 from pv_gait.runner import run
 from pv_gait.task import TaskConfig
 from ros_harness import RosHarness
@@ -30,16 +31,11 @@ class Graph:
         self.procs: dict[str, NodeProcess] = {}
         self.ros = RosHarness()
         self.log = RunLog()
-        self.ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
-                                           lambda m: self.log.add_odometry(*contract.parse_odometry(m)), contract.STEP_QOS)
-        self.ros.probe.create_subscription(contract.TOPIC_TYPES[contract.STABILITY], contract.STABILITY,
-                                           lambda m: self._stability(contract.parse_stability(m)), contract.STEP_QOS)
-        self.episode_starts: set[int] = set()
+        subscription(self.ros.probe, contract.ODOMETRY, lambda m: self.log.add_odometry(*contract.parse_odometry(m)))
+        subscription(self.ros.probe, contract.STABILITY, lambda m: self._stability(contract.parse_stability(m)))
 
     def _stability(self, report: contract.Stability) -> None:
-        self.log.add_stability(report.step, report.vetoed)
-        if report.episode_start:
-            self.episode_starts.add(report.step)
+        self.log.add_stability(report.step, report.vetoed, report.episode_start)
 
     def start(self, name: str, **overrides) -> NodeProcess:
         proc = NodeProcess(name, node_command(name, config_dir() / "paper.yaml", overrides), self.env, self.tmp / f"{name}.log")
@@ -83,7 +79,7 @@ def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(grap
     in_process = run("pv", seed, steps, TaskConfig(n_irrelevant=2)).rewards
     assert ros_rewards.shape == (steps,)
     assert np.array_equal(ros_rewards, in_process)
-    assert graph.episode_starts == {0, 200, 400, 600}
+    assert graph.log.episode_starts == {0, 200, 400, 600}
 
 
 def test_three_processes_learn_through_ros(graph):
@@ -224,8 +220,7 @@ def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
     with _bringup(cmd) as proc:
         ros = RosHarness()  # watch the run's own odometry: stop it only once it is really walking
         steps: set[int] = set()
-        ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY,
-                                      lambda m: steps.add(contract.parse_odometry(m)[0]), contract.STEP_QOS)
+        subscription(ros.probe, contract.ODOMETRY, lambda m: steps.add(contract.parse_odometry(m)[0]))
         try:
             ros.spin_until(lambda: max(steps, default=0) >= 50, 120, "50 steps of the bringup run")
         finally:

@@ -13,6 +13,7 @@ from pv_gait.learners import HandCodedGait
 from pv_gait.ros import contract
 from pv_gait.ros.feature_detector_node import FeatureDetectorNode
 from pv_gait.ros.learner_node import LearnerNode
+from pv_gait.ros.node_support import subscription
 from pv_gait.seeding import spawn_rngs
 from ros_harness import RosHarness
 
@@ -33,7 +34,7 @@ def params(**values) -> list[Parameter]:
 def test_a_monitor_that_matches_the_learner_late_gets_every_command_and_a_robot_reader_no_old_ones(ros):
     from rclpy.node import Node
 
-    from pv_gait.ros.node_support import publisher, subscription
+    from pv_gait.ros.node_support import publisher
 
     learner = ros.add(lambda context: Node("qos_test_learner", context=context))
     pub = publisher(learner, contract.LEG_COMMANDS)
@@ -174,7 +175,7 @@ def test_realtime_simulator_keeps_its_rate_and_executes_the_latest_command_or_al
         step = contract.parse_odometry(msg)[0]
         ros.publish(contract.LEG_COMMANDS, contract.command_msg(step, (0, TRIPOD_A, 0, TRIPOD_B)[step % 4]))
 
-    ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], contract.ODOMETRY, answer, contract.STEP_QOS)
+    subscription(ros.probe, contract.ODOMETRY, answer)
     start, t0 = sim.executed, sim.step
     ros.spin_for(1.0)
     distances = sorted({s: x for s, x in map(contract.parse_odometry, odom)}.items())

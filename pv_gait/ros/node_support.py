@@ -31,10 +31,12 @@ def publisher(node: Node, topic: str):
     return node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
 
 
-def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False):
+def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False, raw: bool = False):
     """A subscription to a contract topic, with the contract's type and reader QoS
-    (``monitor``: for watchers of a whole run, see contract.reader_qos)."""
-    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.reader_qos(topic, monitor))
+    (``monitor``: for watchers of a whole run, see contract.reader_qos; ``raw``: the
+    callback gets the serialized bytes)."""
+    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.reader_qos(topic, monitor),
+                                    raw=raw)
 
 
 def declare(node: Node, name: str, default: Any, description: str,

@@ -29,7 +29,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from pv_gait.bag.rosbag import BagWriter, now_ns, qos_profiles_yaml
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import declare, publisher, run_node
+from pv_gait.ros.node_support import declare, publisher, run_node, subscription
 
 RECORDER_STATUS = "recorder: recording"
 _NEEDED = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY, contract.FEATURES)
@@ -62,8 +62,7 @@ class RecorderNode(Node):
         self.status_pub = publisher(self, contract.DIAGNOSTICS)
         self.seen: dict[str, int] = {}
         for topic, msg_type in contract.TOPIC_TYPES.items():
-            self.create_subscription(msg_type, topic, self._callback(topic, msg_type),
-                                     contract.reader_qos(topic, monitor=True), raw=True)
+            subscription(self, topic, self._callback(topic, msg_type), monitor=True, raw=True)
         self.create_timer(1.0, self.publish_status)
         self.get_logger().info(f"recorder ready: {len(contract.TOPIC_TYPES)} topics into {self.output}")
 
