@@ -227,8 +227,7 @@ def learnable(log: RunLog, up_to: int) -> int:
     """Transitions k-1 -> k with k <= ``up_to`` that the robot produced inside one episode and
     reported completely (odometry and stability of k; a robot killed while publishing step k
     leaves it incomplete, and no learner could learn it)."""
-    return sum(1 for k in log.odometry if 1 <= k <= up_to and k - 1 in log.odometry and k in log.vetoed
-               and k not in log.episode_starts)
+    return sum(1 for k in log.reward_by_step if k <= up_to and k not in log.episode_starts)  # settled: k-1, k reported
 
 
 def run_campaign(args: argparse.Namespace) -> int:
