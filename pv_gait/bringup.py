@@ -370,7 +370,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
 
 def summarise(log: RunLog, window: int) -> list[str]:
     """Lines of the final summary."""
-    from pv_gait.gait import dominant_pattern
+    from pv_gait.gait import describe_pattern, dominant_pattern
 
     rewards = log.rewards()
     if rewards.size == 0:
@@ -382,7 +382,7 @@ def summarise(log: RunLog, window: int) -> list[str]:
     return [f"steps: {log.last_step}",
             f"average reward over the last {window} steps: {rewards[-window:].mean():.2f} (whole run {rewards.mean():.2f}; optimum 25)",
             f"commands vetoed as unstable: {sum(log.vetoed.values())}",
-            "gait over the last window (legs stepping together): " + (", ".join(f"{n} {s:.0%}" for n, s in pattern) or "none")]
+            "gait over the last window (legs stepping together): " + (describe_pattern(pattern) or "none")]
 
 
 def finish_bag_parts(parts: list[Path]) -> list[tuple[str, "Path | None"]]:

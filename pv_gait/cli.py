@@ -55,7 +55,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """In-process learning walk: the hexapod model, the features and a learner."""
     from tqdm import tqdm
 
-    from pv_gait.gait import dominant_pattern
+    from pv_gait.gait import describe_pattern, dominant_pattern
     from pv_gait.inspection import describe_views
     from pv_gait.runner import run
 
@@ -77,7 +77,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"commands vetoed as unstable: {result.vetoes}")
     print(f"speed: {args.steps / result.seconds:,.0f} steps/s; values stored: {result.values_stored:,}")
     tail = result.actions[-window:]
-    pattern = ", ".join(f"{name} {share:.0%}" for name, share in dominant_pattern(tail))
+    pattern = describe_pattern(dominant_pattern(tail))
     print(f"gait over the last {window} steps (stepping sets): {pattern or 'none'}")
     if params.algorithm == "pv":
         views = describe_views(result.learner, top=args.views)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +25,11 @@ def dominant_pattern(actions: np.ndarray, vetoed: "np.ndarray | None" = None, to
     counts = stepping_sets(actions, vetoed)
     total = sum(counts.values())
     return [(name, n / total) for name, n in counts.most_common(top)] if total else []
+
+
+def describe_pattern(pattern: "Iterable[Sequence[Any]]") -> str:
+    """A dominant pattern, pairs (name, share), as text: ``step (L1,L3,R2) 51%, step (L2,R1,R3) 49%`` (empty if none)."""
+    return ", ".join(f"{name} {share:.0%}" for name, share in pattern)
 
 
 def is_tripod_gait(actions: np.ndarray, vetoed: "np.ndarray | None" = None, share: float = 0.8) -> bool:

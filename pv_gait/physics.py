@@ -24,6 +24,7 @@ from typing import Any
 
 from pv_gait import bringup
 from pv_gait.bag.analysis import analyze
+from pv_gait.gait import describe_pattern
 from pv_gait.params import config_dir
 
 
@@ -115,14 +116,14 @@ def markdown(report: dict[str, Any]) -> str:
              "| robot | seed | final average | whole run | vetoed | dominant leg sets (last window) | tripod | steps/s |",
              "|---|---:|---:|---:|---:|---|---|---:|"]
     for r in report["runs"]:
-        pattern = ", ".join(f"{n} {s:.0%}" for n, s in r["dominant_pattern"])
+        pattern = describe_pattern(r["dominant_pattern"])
         lines.append(f"| {r['robot']} | {r['seed']} | {r['final_average_reward']:.2f} | {r['average_reward']:.2f} | "
                      f"{r['vetoed']} | {pattern} | {'yes' if r['tripod_gait'] else 'no'} | {r['steps_per_s']:.0f} |")
     lines += ["", f"Transfer: the checkpoint of `{report['transfer_source']}` (the best kinematic run) on the physics "
               f"robot, {report['transfer_steps']:,} steps each (new postures from seed 100):", "",
               "| run | final average | whole run | vetoed | dominant leg sets | tripod |", "|---|---:|---:|---:|---|---|"]
     for r in report["transfer"]:
-        pattern = ", ".join(f"{n} {s:.0%}" for n, s in r["dominant_pattern"])
+        pattern = describe_pattern(r["dominant_pattern"])
         lines.append(f"| {r['name']} | {r['final_average_reward']:.2f} | {r['average_reward']:.2f} | {r['vetoed']} | "
                      f"{pattern} | {'yes' if r['tripod_gait'] else 'no'} |")
     lines += ["", "Gait diagrams: `<run>/analysis/gait.png` beside this file.", ""]

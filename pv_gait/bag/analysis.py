@@ -17,7 +17,7 @@ import numpy as np
 
 from hexapod_sim.model import LEGS
 from pv_gait.bag.rosbag import BagError, read_messages
-from pv_gait.gait import dominant_pattern, is_tripod_gait
+from pv_gait.gait import describe_pattern, dominant_pattern, is_tripod_gait
 from pv_gait.task import reward_from_odometry
 
 
@@ -200,7 +200,7 @@ def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, g
     lines = [f"# Run analysis: {bag}", "", f"- steps: {summary['steps']}",
              f"- final average reward (last {window} steps): {summary['final_average_reward']} (whole run {summary['average_reward']}; optimum 25)",
              f"- commands vetoed as unstable: {summary['vetoed']}",
-             "- dominant leg sets over the last window: " + ", ".join(f"{n} {s:.0%}" for n, s in summary["dominant_pattern"]),
+             "- dominant leg sets over the last window: " + describe_pattern(summary["dominant_pattern"]),
              f"- tripod gait: {'yes' if summary['tripod_gait'] else 'no'}",
              f"- average reward per {window}-step window: " + " ".join(f"{m:.1f}" for m in summary["average_reward_per_window"]),
              "", "![learning curve](learning_curve.png)", "", "![gait diagram](gait.png)", ""]
