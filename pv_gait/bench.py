@@ -298,13 +298,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``bench`` on the pv-gait command line."""
-    from pv_gait.cli import _positive_int, add_domain_id_argument
+    from pv_gait.cli import _nonnegative_int, _positive_int, add_domain_id_argument
 
     p = sub.add_parser("bench", help="measure steps/s of every algorithm in the same run")
     p.add_argument("--steps", type=_positive_int, default=20000, help="steps per run (default 20000)")
     p.add_argument("--repeats", type=_positive_int, default=5, help="runs per algorithm (default 5)")
     p.add_argument("--mujoco-steps", type=_positive_int, default=400, help="MuJoCo control steps per run (default 400)")
-    p.add_argument("--ros-steps", type=int, default=3000, help="steps of the ROS loop case (0: skip it; default 3000)")
+    p.add_argument("--ros-steps", type=_nonnegative_int, default=3000, help="steps of the ROS loop case (0: skip it; default 3000)")
     add_domain_id_argument(p, " of the ROS cases")
     p.add_argument("--json", help="also write the figures to this JSON file")
     p.add_argument("--markdown", help="also write a markdown report (docs/benchmarks.md)")
