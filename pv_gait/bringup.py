@@ -309,7 +309,7 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
             step, action = contract.parse_command(msg)
         except contract.ContractError:
             return
-        if contract.answers_reached_step(step, log.last_step) and step not in log.actions:  # first one stands
+        if step <= log.last_step + 1 and step not in log.actions:  # not a stale or future (injected) command
             log.actions[step] = action
 
     subscription(node, contract.ODOMETRY, on_odom, monitor=True)

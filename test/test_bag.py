@@ -175,33 +175,6 @@ def test_unreadable_bags_give_clear_errors(tmp_path):
         bag_info(tmp_path)
 
 
-def test_a_command_stamped_for_a_step_not_reached_is_not_taken_for_that_steps_command(tmp_path):
-    from rclpy.serialization import serialize_message
-
-    from pv_gait.bag.rosbag import BagWriter
-    from pv_gait.ros.recorder_node import type_name
-
-    writer = BagWriter(tmp_path / "bag")
-    for topic in (contract.ODOMETRY, contract.LEG_COMMANDS):
-        writer.add_topic(topic, type_name(contract.TOPIC_TYPES[topic]), "")
-    t = iter(range(1, 100))  # log times in recording order
-
-    def record(topic: str, msg) -> None:
-        writer.write(topic, serialize_message(msg), next(t))
-
-    record(contract.LEG_COMMANDS, contract.command_msg(7, 9))  # before any report: cannot be judged, kept
-    record(contract.ODOMETRY, contract.odometry_msg(0, 0.0))
-    record(contract.LEG_COMMANDS, contract.command_msg(0, 21))
-    record(contract.LEG_COMMANDS, contract.command_msg(1000, 63))  # injected, the robot is at step 0
-    record(contract.LEG_COMMANDS, contract.command_msg(1, 42))  # its odometry is still on the way: kept
-    record(contract.ODOMETRY, contract.odometry_msg(1, 0.05))
-    record(contract.LEG_COMMANDS, contract.command_msg(0, 1))  # a later copy: the first one stands
-    writer.close()
-    run = load_run(tmp_path / "bag")
-    assert run.actions == {7: 9, 0: 21, 1: 42}
-    assert run.rejected == 1
-
-
 # -- a real lockstep run, recorded --------------------------------------------------------
 
 @pytest.fixture(scope="module")

@@ -32,7 +32,7 @@ class RecordedRun:
     features: dict[int, np.ndarray] = field(default_factory=dict)
     feature_names: tuple[str, ...] = ()
     actions: dict[int, int] = field(default_factory=dict)
-    rejected: int = 0  # messages that fail the contract, and commands for a step not reached
+    rejected: int = 0
 
     @property
     def steps(self) -> int:
@@ -64,9 +64,7 @@ class RecordedRun:
 
 
 def load_run(bag: "str | Path") -> RecordedRun:
-    """Decode the contract topics of a bag into a RecordedRun (first message of a step wins;
-    a command stamped for a step the robot had not reached when it was recorded is
-    refused, see contract.answers_reached_step, as bringup's watcher does)."""
+    """Decode the contract topics of a bag into a RecordedRun (first message of a step wins)."""
     from rclpy.serialization import deserialize_message
 
     from pv_gait.ros import contract
@@ -74,7 +72,6 @@ def load_run(bag: "str | Path") -> RecordedRun:
     run = RecordedRun()
     topics = {contract.ODOMETRY, contract.STABILITY, contract.JOINT_STATES, contract.LEG_COMMANDS, contract.FEATURES}
     found = False
-    last_reported: "int | None" = None  # the latest odometry step recorded so far
     for item in read_messages(bag, topics):
         found = True
         try:
@@ -82,7 +79,6 @@ def load_run(bag: "str | Path") -> RecordedRun:
             if item.topic == contract.ODOMETRY:
                 step, x = contract.parse_odometry(msg)
                 run.odometry.setdefault(step, x)
-                last_reported = step if last_reported is None else max(last_reported, step)
             elif item.topic == contract.STABILITY:
                 report = contract.parse_stability(msg)
                 run.vetoed.setdefault(report.step, report.vetoed)
@@ -92,9 +88,6 @@ def load_run(bag: "str | Path") -> RecordedRun:
                 run.in_air.setdefault(legs.step, legs.in_air)
             elif item.topic == contract.LEG_COMMANDS:
                 step, action = contract.parse_command(msg)
-                if last_reported is not None and not contract.answers_reached_step(step, last_reported):
-                    run.rejected += 1  # e.g. an injected future command: not what the robot executed
-                    continue
                 run.actions.setdefault(step, action)
             else:
                 if not run.feature_names:

@@ -305,19 +305,6 @@ def parse_command(msg: JointState) -> tuple[int, int]:
     return stamp_step(msg.header.stamp), int(sum(1 << j for j in range(N_LEGS) if pos[j] == 1.0))
 
 
-def answers_reached_step(command_step: int, last_reported_step: int) -> bool:
-    """Whether a command stamped ``command_step`` can be one the robot executes, for an
-    observer whose latest odometry from the robot is of ``last_reported_step``.
-
-    A command answers a step the robot has reached; since the topics are delivered
-    independently, that step's report may still be on its way to the observer, so
-    one step ahead is allowed. A command stamped further ahead is for a step the
-    robot has not reached (injected or misstamped): the robot refuses it as not
-    current, and an observer must not take it for the command of that step.
-    """
-    return command_step <= last_reported_step + 1
-
-
 def features_msg(step: int, names: tuple[str, ...], values: np.ndarray) -> JointState:
     """The binary feature vector of ``step``, self-describing: name = feature names, position = 0/1."""
     msg = JointState()
