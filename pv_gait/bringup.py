@@ -309,7 +309,10 @@ def watch(args: argparse.Namespace, processes: list[NodeProcess], steps: int, en
             step, action = contract.parse_command(msg)
         except contract.ContractError:
             return
-        if step <= log.last_step + 1 and step not in log.actions:  # not a stale or future (injected) command
+        # The first command of a step stands. Whether a command is "ahead" of the robot cannot
+        # be told from arrival order: one topic's reader can lag another's by 160 steps on a
+        # loaded machine (measured in a recorded bag), and such a check dropped real commands.
+        if step not in log.actions:
             log.actions[step] = action
 
     subscription(node, contract.ODOMETRY, on_odom, monitor=True)
