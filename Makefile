@@ -6,7 +6,7 @@ STAMP := $(VENV)/.pv_gait-installed
 # rclpy needs a writable log directory; keep it inside the checkout.
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
 
-.PHONY: demo test experiment bench compare clean
+.PHONY: demo test test-fast layout experiment bench compare clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test
+
+# The ROS-free tests only (no DDS, no node processes): the edit-test loop.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not ros" test
+
+# The module graph in numbers: modules per folder, import cycles, what each node loads.
+layout: $(STAMP)
+	$(BIN)/python scripts/module_graph.py
 
 experiment: $(STAMP)
 	$(BIN)/pv-gait experiment all --out docs/results

@@ -24,7 +24,6 @@ setup(
         "ros-jazzy-common-interfaces",  # std/sensor/nav/diagnostic/rosgraph messages
         "numpy>=1.26",  # learner state and vectorised updates
         "mcap>=1.1",  # bag container (rosbag2's storage format)
-        "mcap-ros2-support>=0.5",  # ros2msg schemas and CDR decoding for bags
         "matplotlib>=3.7",  # figures of the experiments and bag analysis
         "tqdm>=4.60",  # progress bars of long runs
         "PyYAML>=6",  # parameter files in config/
@@ -33,8 +32,10 @@ setup(
     ],
     extras_require={
         # colcon: the suite builds the package the way a ROS workspace does;
-        # rosbags: an independent rosbag2 reader checks the recorded bags.
-        "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3", "rosbags>=0.10"],
+        # rosbags and mcap-ros2-support: independent readers check the recorded bags;
+        # import-linter: the layering contracts of .importlinter (test/test_layout.py).
+        "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3", "rosbags>=0.10",
+                 "mcap-ros2-support>=0.5", "import-linter>=2.1"],
         # The learners people would pick instead, for `pv-gait compare` only.
         # torch is pinned to the CPU build on disk; setuptools stays below 80
         # because torch pulls in the newest one and colcon-core requires <80.
@@ -42,7 +43,7 @@ setup(
     },
     entry_points={
         "console_scripts": [
-            "pv-gait = pv_gait.cli:main",
+            "pv-gait = pv_gait.tools.cli:main",
             "hexapod_sim = hexapod_sim.sim_node:main",
             "hexapod_mujoco = hexapod_sim.mujoco_node:main",
             "feature_detector = pv_gait.ros.feature_detector_node:main",

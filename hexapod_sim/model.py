@@ -36,6 +36,8 @@ LIFT_UP = 0.5
 BODY_WEIGHT = 10.0
 #: A foot carrying at least this vertical force (N) is on the ground.
 CONTACT_THRESHOLD = 0.5
+#: The model's length unit per metre of odometry: 1 unit = 1 mm (advances and rewards are in units).
+UNITS_PER_METRE = 1000.0
 
 
 @dataclass(frozen=True)

@@ -18,20 +18,24 @@ Modes:
 
 from __future__ import annotations
 
-from typing import Any
-
 import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from rclpy.node import Node
 
 from hexapod_sim.model import HexapodModel
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
-from pv_gait.seeding import spawn_rngs
-from pv_gait.task import UNITS_PER_METRE
+from pv_gait.ros.node_support import (
+    InputMonitor,
+    declare,
+    publisher,
+    rng_streams,
+    run_node,
+    subscription,
+)
 
 
 class HexapodSimNode(Node):
@@ -60,7 +64,7 @@ class HexapodSimNode(Node):
         state_file = declare(self, "state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none.")
         self.state_every = declare(self, "state_every", 100, "Save the state file every this many steps.", 1, 10**9)
 
-        self.robot = self.make_robot(spawn_rngs(seed)["robot"])
+        self.robot = self.make_robot(rng_streams(seed)["robot"])
         self.step = 0
         self.distance_m = 0.0
         self.state_file = Path(state_file) if state_file else None
@@ -131,7 +135,7 @@ class HexapodSimNode(Node):
             self.falls += 1
             self.get_logger().error(f"the robot fell at step {self.step} (command {action}); new posture")
             self.pub_diagnostics.publish(contract.fall_msg(self.step, action))
-        self.distance_m += result.advance / UNITS_PER_METRE
+        self.distance_m += result.advance / contract.UNITS_PER_METRE
         self.vetoed = result.vetoed
         self.step += 1
         self.episode_start = bool(self.reset_every) and self.step % self.reset_every == 0

@@ -15,7 +15,6 @@ from rclpy.node import Node
 from pv_gait.ros import contract
 from pv_gait.ros.node_support import subscription
 
-
 _CONTEXT: "Context | None" = None
 
 

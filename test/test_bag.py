@@ -15,18 +15,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
+from ros_harness import RosHarness
 
-from pv_gait.bag.analysis import analyze, load_run
-from pv_gait.bag.rosbag import BagError, bag_info, read_messages, recover
-from pv_gait.bringup import RunLog, graph_processes, ros_environment, start_graph, stop_graph
-from pv_gait.features import feature_names
-from pv_gait.learners import PartialViewLearner
-from pv_gait.params import config_dir
+from pv_gait.core.features import feature_names
+from pv_gait.core.learners import PartialViewLearner
+from pv_gait.core.runner import run
+from pv_gait.core.steplog import StepLog
 from pv_gait.ros import contract
+from pv_gait.ros.bag.reading import load_run
+from pv_gait.ros.bag.rosbag import BagError, bag_info, read_messages, recover
+from pv_gait.ros.graph import GraphConfig, GraphRun
 from pv_gait.ros.node_support import subscription
 from pv_gait.ros.recorder_node import RecorderNode
-from pv_gait.runner import run
-from ros_harness import RosHarness
+from pv_gait.tools.analyze import analyze
+
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
 
 
 def fields_equal(a, b) -> bool:
@@ -178,28 +181,15 @@ def test_unreadable_bags_give_clear_errors(tmp_path):
 # -- a real lockstep run, recorded --------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def graph_run(tmp_path_factory) -> tuple[Path, RunLog]:
+def graph_run(tmp_path_factory) -> tuple[Path, StepLog]:
     """1500 lockstep steps of the hand-coded gait through the three node processes, recorded."""
     tmp = tmp_path_factory.mktemp("graph")
     bag = tmp / "handcoded"
-    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
-    procs = graph_processes(config_dir() / "paper.yaml", 3, "handcoded", 1500, "lockstep", env, tmp, bag)
-    ros = RosHarness()
-    log = RunLog()
-    subscription(ros.probe, contract.ODOMETRY, lambda m: log.add_odometry(*contract.parse_odometry(m)))
-    subscription(ros.probe, contract.STABILITY, lambda m: log.add_stability(contract.parse_stability(m).step, contract.parse_stability(m).vetoed))
-    from pv_gait.ros.recorder_node import RECORDER_STATUS
-
-    def on_diag(msg):
-        log.recording = log.recording or any(s.name == RECORDER_STATUS for s in msg.status)
-
-    subscription(ros.probe, contract.DIAGNOSTICS, on_diag)
-    try:
-        start_graph(procs, lambda: ros.executor.spin_once(timeout_sec=0.05), lambda: 0 in log.odometry and log.recording)
-        ros.spin_until(lambda: len(log.reward_by_step) >= 1500, 120, "1500 steps")
-    finally:
-        stop_graph(procs)
-        ros.close()
+    config = GraphConfig(steps=1500, log_dir=tmp, seed=3, algorithm="handcoded", record=bag,
+                         domain_id=int(os.environ["ROS_DOMAIN_ID"]), max_restarts=0, stall_timeout=120.0)
+    with GraphRun(config) as graph:
+        log = graph.follow()
+    assert not graph.failed_nodes
     return bag, log
 
 
@@ -208,7 +198,7 @@ def test_analysis_of_a_recorded_run_matches_the_run_log(graph_run, tmp_path):
     summary = analyze(bag, tmp_path / "analysis", window=100)
     for name in ("learning_curve.png", "learning_curve.csv", "gait.png", "summary.json", "summary.md"):
         assert (tmp_path / "analysis" / name).stat().st_size > 0
-    rewards = log.rewards()
+    _, rewards = log.rewards()
     assert summary["steps"] == 1500
     assert summary["average_reward"] == pytest.approx(rewards.mean(), abs=1e-3)
     assert summary["final_average_reward"] == pytest.approx(rewards[-100:].mean(), abs=1e-3)
@@ -217,7 +207,7 @@ def test_analysis_of_a_recorded_run_matches_the_run_log(graph_run, tmp_path):
 
 
 def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
-    from pv_gait.bag.replay import replay
+    from pv_gait.ros.bag.replay import replay
 
     bag, _ = graph_run
     recorded = [m for m in read_messages(bag, {contract.ODOMETRY})][:300]
@@ -228,7 +218,7 @@ def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
     import threading
 
     # A bag of the first 300 odometry messages only, replayed at twice the speed.
-    from pv_gait.bag.rosbag import BagWriter
+    from pv_gait.ros.bag.rosbag import BagWriter
 
     short = bag.parent / "short_odom"
     writer = BagWriter(short)
@@ -249,7 +239,7 @@ def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
 
 
 def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph_run):
-    from pv_gait.bag.replay import replay
+    from pv_gait.ros.bag.replay import replay
     from pv_gait.ros.feature_detector_node import FeatureDetectorNode
 
     bag, _ = graph_run
@@ -278,7 +268,7 @@ def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph
 
 def test_transitions_learned_from_a_bag_are_exactly_those_of_the_run(graph_run):
     """Off-policy learning from a bag sees the very transitions the robot made (same seed in process)."""
-    from pv_gait.learners import HandCodedGait
+    from pv_gait.core.learners import HandCodedGait
 
     class Recording(HandCodedGait):
         """The hand-coded rule, keeping every transition the in-process loop hands to learn()."""
@@ -334,7 +324,7 @@ def test_fuzzed_bags_give_a_clear_error_or_a_clean_prefix(recorded_bag, tmp_path
 
 def test_a_learner_warmed_up_on_a_recorded_hand_coded_bag_starts_better_than_from_scratch(tmp_path):
     """The bag is recorded by the real node graph (hand-coded gait, 20% random commands)."""
-    from pv_gait.warmstart import run_warmstart
+    from pv_gait.tools.warmstart import run_warmstart
 
     report = run_warmstart(None, seeds=4, steps=1000, out=tmp_path, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     arms = report["arms"]
@@ -347,7 +337,7 @@ def test_a_learner_warmed_up_on_a_recorded_hand_coded_bag_starts_better_than_fro
 def test_the_learner_node_warms_up_from_a_bag_and_refuses_a_missing_one(tmp_path, graph_run):
     import subprocess
 
-    from pv_gait.bringup import node_command, ros_environment
+    from pv_gait.ros.graph import node_command, ros_environment
 
     bag, _ = graph_run
     env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from hexapod_sim.model import TRIPOD_A, TRIPOD_B, HexapodModel
-from pv_gait.features import FeatureDetector
-from pv_gait.learners import HandCodedGait, QConfig, QLearner
-from pv_gait.runner import make_learner, run
-from pv_gait.task import TaskConfig
+from pv_gait.core.features import FeatureDetector
+from pv_gait.core.learners import HandCodedGait, QConfig, QLearner, make_learner
+from pv_gait.core.runner import run
+from pv_gait.core.task import TaskConfig
 
 
 def test_q_update_is_the_textbook_rule():

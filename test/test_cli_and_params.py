@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from pv_gait.cli import main
-from pv_gait.params import config_dir, load_params, params_from_dict
+from pv_gait.core.params import config_dir, load_params, params_from_dict
+from pv_gait.tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,11 +65,11 @@ def test_demo_with_pv_prints_learned_views(capsys):
 def test_cli_errors_are_one_line_without_traceback(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    tau: 0\n")
-    proc = subprocess.run([sys.executable, "-m", "pv_gait.cli", "demo", "--params-file", str(bad), "--quiet"],
+    proc = subprocess.run([sys.executable, "-m", "pv_gait.tools.cli", "demo", "--params-file", str(bad), "--quiet"],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "'tau' must be in [1, 10000], got 0" in proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "pv_gait.cli", "demo", "--steps", "-3"], capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run([sys.executable, "-m", "pv_gait.tools.cli", "demo", "--steps", "-3"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
+
 ROOT = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).parent / "colcon"
 EXECUTABLES = ("hexapod_sim", "feature_detector", "learner", "pv-gait")

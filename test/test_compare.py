@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from pv_gait.cli import main
-from pv_gait.peers import PEERS, peers_available, run_peer
+from pv_gait.tools.cli import main
+from pv_gait.tools.peers import PEERS, peers_available, run_peer
 
 MISSING = peers_available()
 

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import pv_gait  # noqa: F401  (importing pv_gait registers the environment)
+import pv_gait.core.envs  # noqa: F401  (importing it registers the environment)
 from hexapod_sim.model import LEGS, TRIPOD_A, TRIPOD_B
-from pv_gait.envs import ENV_ID, HexapodGaitEnv
-from pv_gait.runner import make_env, run
-from pv_gait.seeding import spawn_rngs
-from pv_gait.task import GaitTask, TaskConfig
+from pv_gait.core.envs import ENV_ID, HexapodGaitEnv
+from pv_gait.core.runner import make_env, run
+from pv_gait.core.seeding import spawn_rngs
+from pv_gait.core.task import GaitTask, TaskConfig
 
 
 @pytest.mark.parametrize("k", [0, 6])

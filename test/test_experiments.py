@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from pv_gait.cli import main
-from pv_gait.experiments import memory_table
+from pv_gait.tools.cli import main
+from pv_gait.tools.experiments import memory_table
 
 
 def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):

@@ -8,17 +8,19 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
-from pv_gait.faults import CONSUMERS, adversarial_inputs
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
+from pv_gait.tools.faults import CONSUMERS, adversarial_inputs
 
 
 def _pv_gait(args: list[str], cwd, timeout: float) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "pv_gait.cli", *args, "--quiet", "--domain-id", os.environ["ROS_DOMAIN_ID"]]
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", *args, "--quiet", "--domain-id", os.environ["ROS_DOMAIN_ID"]]
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 
 def test_every_adversarial_input_is_refused_by_the_contract_parser_of_its_consumer():
-    from pv_gait.features import feature_names
+    from pv_gait.core.features import feature_names
     from pv_gait.ros import contract
 
     step = 500

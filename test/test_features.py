@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hexapod_sim.model import N_ACTIONS, HexapodModel
-from pv_gait.features import FeatureDetector, feature_names
+from pv_gait.core.features import FeatureDetector, feature_names
 
 
 def test_the_paper_s_24_feature_names():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pv_gait.runner import run
+from pv_gait.core.runner import run
 
 SEEDS = range(4)
 STEPS = 8000
@@ -25,8 +25,8 @@ def test_pv_beats_q_learning_and_a_fixed_threshold_on_a_short_horizon():
 
 def test_random_commands_are_far_below_the_learners():
     rng = np.random.default_rng(0)
-    from pv_gait.seeding import spawn_rngs
-    from pv_gait.task import GaitTask
+    from pv_gait.core.seeding import spawn_rngs
+    from pv_gait.core.task import GaitTask
 
     rngs = spawn_rngs(0)
     task = GaitTask(rngs["robot"], rngs["features"])

@@ -8,12 +8,14 @@ import os
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
+from ros_harness import RosHarness
 
 from hexapod_sim.model import LEGS, TRIPOD_A, TRIPOD_B, action_from_legs
 from hexapod_sim.mujoco_model import MujocoHexapod, PhysicsConfig
 from hexapod_sim.mujoco_node import HexapodMujocoNode
 from pv_gait.ros import contract
-from ros_harness import RosHarness
+
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
 
 TRIPOD_POSTURE = [-25.0 if leg in ("L1", "L3", "R2") else 25.0 for leg in LEGS]  # tripod A behind
 
@@ -139,7 +141,7 @@ def test_bridge_feature_detector_and_learner_run_unchanged_through_ros_determini
 
     outputs = []
     for run in ("a", "b"):  # the same seed twice, lockstep: the same run
-        cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--robot", "mujoco", "--steps", "300", "--quiet",
+        cmd = [sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--robot", "mujoco", "--steps", "300", "--quiet",
                "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / run / "logs"),
                "--runs-dir", str(tmp_path / run / "runs")]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
@@ -170,7 +172,7 @@ def test_physics_experiment_runs_both_robots_and_the_transfer_through_ros(tmp_pa
     import subprocess
     import sys
 
-    cmd = [sys.executable, "-m", "pv_gait.cli", "experiment", "physics", "--seeds", "1", "--steps", "120",
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", "experiment", "physics", "--seeds", "1", "--steps", "120",
            "--transfer-steps", "80", "--out", str(tmp_path / "out"), "--domain-id", os.environ["ROS_DOMAIN_ID"]]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=400)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]

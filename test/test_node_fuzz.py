@@ -12,15 +12,17 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
+from ros_harness import RosHarness
 from sensor_msgs.msg import JointState
 
 from hexapod_sim.model import LEGS, is_statically_stable
 from hexapod_sim.sim_node import HexapodSimNode
-from pv_gait.features import feature_names
+from pv_gait.core.features import feature_names
 from pv_gait.ros import contract
 from pv_gait.ros.feature_detector_node import FeatureDetectorNode
 from pv_gait.ros.learner_node import LearnerNode
-from ros_harness import RosHarness
+
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
 
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from([0.0, 1.0, -1.0, 0.5, 1e308])
 names = st.sampled_from(list(LEGS) + list(contract.ALPHA_JOINTS + contract.LIFT_JOINTS) + ["L4", "", "x" * 50] + list(feature_names(0)))

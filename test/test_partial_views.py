@@ -5,13 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pv_gait.learners.partial_views import (
+from pv_gait.core.learners.partial_views import (
     PartialViewLearner,
     PVConfig,
     confidence_table,
     interval_similarity,
 )
-
 
 
 def learner(n_features: int = 4, n_actions: int = 3, seed: int = 0, **cfg) -> PartialViewLearner:
@@ -272,7 +271,7 @@ def test_views_removed_in_a_step_are_not_combined_in_the_same_step():
 
 
 def test_no_empty_or_duplicate_view_ever_appears_in_a_long_run():
-    from pv_gait.runner import run
+    from pv_gait.core.runner import run
 
     pv = run("pv", 6, 20000).learner
     used = np.flatnonzero(pv.in_use)

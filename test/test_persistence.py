@@ -10,10 +10,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pv_gait.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
-from pv_gait.runner import run
-from pv_gait.seeding import spawn_rngs
-from pv_gait.task import GaitTask
+from pv_gait.core.persistence import (
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+    set_aside,
+)
+from pv_gait.core.runner import run
+from pv_gait.core.seeding import spawn_rngs
+from pv_gait.core.task import GaitTask
 
 
 def continue_run(learner, seed: int, steps: int) -> np.ndarray:

@@ -12,14 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from pv_gait.bringup import NodeProcess, RunLog, node_command, ros_environment, start_graph
-from pv_gait.params import config_dir
-from pv_gait.ros import contract
-from pv_gait.ros.node_support import subscription
-from pv_gait.runner import run
-from pv_gait.task import TaskConfig
 from ros_harness import RosHarness
+
+from pv_gait.core.params import config_dir
+from pv_gait.core.runner import run
+from pv_gait.core.steplog import StepLog
+from pv_gait.core.task import TaskConfig
+from pv_gait.ros import contract
+from pv_gait.ros.graph import NodeProcess, node_command, ros_environment, start_graph
+from pv_gait.ros.node_support import subscription
+
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
 
 
 class Graph:
@@ -30,7 +33,7 @@ class Graph:
         self.env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
         self.procs: dict[str, NodeProcess] = {}
         self.ros = RosHarness()
-        self.log = RunLog()
+        self.log = StepLog()
         subscription(self.ros.probe, contract.ODOMETRY, lambda m: self.log.add_odometry(*contract.parse_odometry(m)))
         subscription(self.ros.probe, contract.STABILITY, lambda m: self._stability(contract.parse_stability(m)))
 
@@ -75,7 +78,7 @@ def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(grap
     graph.start_graph(learner={"seed": seed, "n_irrelevant": 2}, feature_detector={"seed": seed, "n_irrelevant": 2},
                       hexapod_sim={"seed": seed, "max_steps": steps})
     graph.wait_steps(steps, timeout=120)
-    ros_rewards = graph.log.rewards()
+    _, ros_rewards = graph.log.rewards()
     in_process = run("pv", seed, steps, TaskConfig(n_irrelevant=2)).rewards
     assert ros_rewards.shape == (steps,)
     assert np.array_equal(ros_rewards, in_process)
@@ -86,7 +89,7 @@ def test_three_processes_learn_through_ros(graph):
     steps = 4000
     graph.start_graph(learner={"seed": 2}, feature_detector={"seed": 2}, hexapod_sim={"seed": 2, "max_steps": steps})
     graph.wait_steps(steps, timeout=240)
-    rewards = graph.log.rewards()
+    _, rewards = graph.log.rewards()
     rng = np.random.default_rng(0)
     random = run("pv", 2, 2000, learner=_RandomPolicy(rng)).rewards  # the same task under random commands
     assert rewards[-1000:].mean() > random.mean() + 20  # clearly above random (about -25)
@@ -189,7 +192,7 @@ def _bringup(cmd: list[str]):
 
 
 def _kill_each_node(proc, tmp_path):
-    from pv_gait.bringup import NODE_MODULES
+    from pv_gait.ros.graph import NODE_MODULES
 
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(_children(proc.pid)) < 4:
@@ -215,7 +218,7 @@ def _kill_each_node(proc, tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "1000000", "--quiet",
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--steps", "1000000", "--quiet",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
     with _bringup(cmd) as proc:
         ros = RosHarness()  # watch the run's own odometry: stop it only once it is really walking
@@ -249,7 +252,7 @@ def test_learner_killed_with_sigkill_resumes_from_its_checkpoint(graph):
     graph.procs["learner"].proc.wait(10)
     graph.ros.spin_for(0.5)
     killed_at = graph.log.last_step
-    from pv_gait.persistence import load_checkpoint
+    from pv_gait.core.persistence import load_checkpoint
 
     _, extra = load_checkpoint(ckpt)
     assert killed_at - 100 - 5 <= extra["learned"] <= killed_at  # at most one interval (+ resets) lost
@@ -284,10 +287,10 @@ def _child_named(pid: int, module: str) -> "int | None":
 
 
 def test_bringup_restarts_every_killed_node_and_the_run_completes(tmp_path):
-    from pv_gait.bag.rosbag import read_messages
+    from pv_gait.ros.bag.rosbag import read_messages
 
     runs = tmp_path / "runs"
-    cmd = [sys.executable, "-m", "pv_gait.cli", "bringup", "--steps", "3000", "--quiet", "--stall-timeout", "30",
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--steps", "3000", "--quiet", "--stall-timeout", "30",
            "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(runs)]
     with _bringup(cmd) as proc:
         out, err, killed = _kill_each_node(proc, tmp_path)

@@ -5,17 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
+from ros_harness import RosHarness
 
 from hexapod_sim.model import TRIPOD_A, TRIPOD_B, HexapodModel
 from hexapod_sim.sim_node import HexapodSimNode
-from pv_gait.features import FeatureDetector, feature_names
-from pv_gait.learners import HandCodedGait
+from pv_gait.core.features import FeatureDetector, feature_names
+from pv_gait.core.learners import HandCodedGait
+from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
 from pv_gait.ros.feature_detector_node import FeatureDetectorNode
 from pv_gait.ros.learner_node import LearnerNode
 from pv_gait.ros.node_support import subscription
-from pv_gait.seeding import spawn_rngs
-from ros_harness import RosHarness
+
+pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
 
 
 @pytest.fixture

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pv_gait.stats import first_crossing, mean_ci95, t_quantile_975
+from pv_gait.core.stats import first_crossing, mean_ci95, t_quantile_975
 
 
 @pytest.mark.parametrize("dof,exact", [(1, 12.7062), (2, 4.3027), (3, 3.1824), (4, 2.7764), (9, 2.2622), (19, 2.0930), (100, 1.9840)])

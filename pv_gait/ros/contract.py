@@ -29,8 +29,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hexapod_sim.model import (  # noqa: F401  (the measurement constants are part of the contract)
-    ALPHA_LIMIT, BODY_WEIGHT, CONTACT_THRESHOLD, LEGS, LIFT_UP, N_LEGS, Geometry, kinematic_measurement)
-from pv_gait.task import UNITS_PER_METRE  # noqa: F401  (part of the contract: 1 unit = 1 mm)
+    ALPHA_LIMIT,
+    BODY_WEIGHT,
+    CONTACT_THRESHOLD,
+    LEGS,
+    LIFT_UP,
+    N_LEGS,
+    UNITS_PER_METRE,
+    Geometry,
+    kinematic_measurement,
+)
 
 # -- names and types -------------------------------------------------------------
 

@@ -2,23 +2,28 @@
 
 Subscribes to the robot's joint states and publishes, with the same step
 stamp, the 24 features (+ K irrelevant random ones) computed by
-pv_gait.features. A re-published step gets the features already computed for
+pv_gait.core.features. A re-published step gets the features already computed for
 it (the random ones are not drawn again), so re-sends never change what the
 learner sees.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import sys
+from typing import Any
 
 from rclpy.node import Node
 
-from pv_gait.features import FeatureDetector
+from pv_gait.core.features import FeatureDetector
+from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
-from pv_gait.seeding import spawn_rngs
+from pv_gait.ros.node_support import (
+    InputMonitor,
+    declare,
+    publisher,
+    run_node,
+    subscription,
+)
 
 
 class FeatureDetectorNode(Node):

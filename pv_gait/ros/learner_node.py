@@ -15,40 +15,42 @@ algorithm is chosen by the ``algorithm`` parameter (pv, qlearning, handcoded).
 
 from __future__ import annotations
 
-from typing import Any
-
 import sys
 from collections import deque
-from pathlib import Path
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rclpy.node import Node
 
 from hexapod_sim.model import N_ACTIONS
-from pv_gait.features import feature_names
-from pv_gait.learners import HandCodedGait, PartialViewLearner, QLearner
-from pv_gait.params import params_from_dict, parameter_specs
-from pv_gait.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
+from pv_gait.core.features import feature_names
+from pv_gait.core.learners import (
+    HandCodedGait,
+    PartialViewLearner,
+    QLearner,
+    make_learner,
+)
+from pv_gait.core.params import parameter_specs, params_from_dict
+from pv_gait.core.persistence import (
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+    set_aside,
+)
+from pv_gait.core.seeding import spawn_rngs
+from pv_gait.core.steplog import StepLog
+from pv_gait.core.task import reward_from_odometry
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
-from pv_gait.runner import make_learner
-from pv_gait.seeding import spawn_rngs
-from pv_gait.task import reward_from_odometry
-
-
-@dataclass
-class StepParts:
-    """What the learner has received so far for one control step."""
-
-    features: "np.ndarray | None" = None
-    odometry: "float | None" = None
-    stability: "contract.Stability | None" = None
-
-    @property
-    def complete(self) -> bool:
-        return self.features is not None and self.odometry is not None and self.stability is not None
+from pv_gait.ros.node_support import (
+    InputMonitor,
+    declare,
+    publisher,
+    run_node,
+    subscription,
+)
 
 
 @dataclass
@@ -96,7 +98,7 @@ class LearnerNode(Node):
         self.last: "Decision | None" = None
         self.monitor = InputMonitor(self, extra=lambda: {
             "learned": self.learned, "step": -1 if self.last is None else self.last.step})
-        self.parts: dict[int, StepParts] = {}
+        self.inbox = StepLog()  # the parts of the steps not acted on yet
         self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
 
         self.pub = publisher(self, contract.LEG_COMMANDS)
@@ -122,9 +124,9 @@ class LearnerNode(Node):
         self.get_logger().info(f"resumed from {path}: {self.learned} transitions learned before")
 
     def _warm_start(self, bag: Path) -> None:
-        from pv_gait.bag.analysis import load_run
-        from pv_gait.bag.rosbag import BagError
-        from pv_gait.warmstart import learn_from_recording
+        from pv_gait.core.offline import learn_from_recording
+        from pv_gait.ros.bag.reading import load_run
+        from pv_gait.ros.bag.rosbag import BagError
 
         try:
             transitions = load_run(bag).transitions_with_next_action()
@@ -142,65 +144,61 @@ class LearnerNode(Node):
                             {"learned": self.learned, "step": None if self.last is None else self.last.step})
 
     # -- message handlers: parse, validate, store ----------------------------------
-    def _slot(self, topic: str, step: int) -> "StepParts | None":
-        if self.last is not None and step < self.last.step:
-            self.monitor.reject(topic, "stale step")
-            return None
-        if step not in self.parts and len(self.parts) >= self.WINDOW:
-            del self.parts[min(self.parts)]  # bounded memory: the oldest incomplete step goes
-        return self.parts.setdefault(step, StepParts())
-
-    def _receive(self, topic: str, parse: Callable[[Any], tuple[int, Any]], part: str, msg: Any) -> None:
-        """Parse one message of ``topic`` into ``StepParts.<part>`` of its step, then try to act."""
+    def _receive(self, topic: str, parse: Callable[[Any], tuple[int, Any]], add: Callable[[int, Any], None], msg: Any) -> None:
+        """Parse one message of ``topic`` into the inbox with ``add(step, value)``, then try to act."""
         try:
             step, value = parse(msg)
         except contract.ContractError as exc:
             self.monitor.reject(topic, str(exc))
             return
-        slot = self._slot(topic, step)
-        if slot is not None:
-            setattr(slot, part, value)
-            self._advance(step)
+        if self.last is not None and step < self.last.step:
+            self.monitor.reject(topic, "stale step")
+            return
+        held = self.inbox.steps_held()
+        if step not in held and len(held) >= self.WINDOW:
+            self.inbox.forget([min(held)])  # bounded memory: the oldest incomplete step goes
+        add(step, value)
+        self._advance(step)
 
     def on_features(self, msg) -> None:
-        self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), "features", msg)
+        self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), self.inbox.add_features, msg)
 
     def on_odometry(self, msg) -> None:
-        self._receive(contract.ODOMETRY, contract.parse_odometry, "odometry", msg)
+        self._receive(contract.ODOMETRY, contract.parse_odometry, self.inbox.add_odometry, msg)
 
     def on_stability(self, msg) -> None:
         def parse(m: Any) -> tuple[int, contract.Stability]:
             report = contract.parse_stability(m)
             return report.step, report
 
-        self._receive(contract.STABILITY, parse, "stability", msg)
+        self._receive(contract.STABILITY, parse,
+                      lambda step, report: self.inbox.add_stability(step, report.vetoed, report.episode_start), msg)
 
     # -- the control step ---------------------------------------------------------
     def _advance(self, step: int) -> None:
-        slot = self.parts.get(step)
-        if slot is None or not slot.complete:
+        inbox = self.inbox
+        if not inbox.has(step):
             return
         last = self.last
         if last is not None and step == last.step:
             # The robot published this step again: answer again, learn nothing.
-            del self.parts[step]
+            inbox.forget([step])
             self.pub.publish(last.msg)
             return
         self.monitor.accept()
-        assert slot.features is not None and slot.odometry is not None and slot.stability is not None
-        if last is not None and step == last.step + 1 and not slot.stability.episode_start and self.learning:
-            r = reward_from_odometry(last.odometry, slot.odometry, slot.stability.vetoed)
-            self.learner.learn(last.features, last.action, r, slot.features)
+        features, odometry = inbox.features[step], inbox.odometry[step]
+        if last is not None and step == last.step + 1 and not inbox.episode_start[step] and self.learning:
+            r = reward_from_odometry(last.odometry, odometry, inbox.vetoed[step])
+            self.learner.learn(last.features, last.action, r, features)
             self.learned += 1
             self.rewards.append(r)
             if self.checkpoint_every and self.learned % self.checkpoint_every == 0:
                 self.save()
-        action = self.learner.act(slot.features) if self.learning or not hasattr(self.learner, "greedy") \
-            else self.learner.greedy(slot.features)
+        action = self.learner.act(features) if self.learning or not hasattr(self.learner, "greedy") \
+            else self.learner.greedy(features)
         msg = contract.command_msg(step, action)
-        self.last = Decision(step, slot.features, slot.odometry, action, msg)
-        for old in [k for k in self.parts if k <= step]:
-            del self.parts[old]
+        self.last = Decision(step, features, odometry, action, msg)
+        inbox.forget([k for k in inbox.steps_held() if k <= step])
         self.pub.publish(msg)
 
 

@@ -14,16 +14,28 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterException,
+)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
 
 N = TypeVar("N", bound=Node)
+
+
+def rng_streams(seed: int) -> dict[str, np.random.Generator]:
+    """The run's seeded random streams (``pv_gait.core.seeding``): a node draws from the stream
+    of its part (robot, features, learner) exactly what the in-process run draws."""
+    return spawn_rngs(seed)
 
 
 def publisher(node: Node, topic: str):

@@ -2,7 +2,7 @@
 
 Subscribes to each topic of pv_gait.ros.contract (and /clock) with a *raw*
 subscription and writes the serialized bytes as received, stamped with the
-receive time, through pv_gait.bag.rosbag.BagWriter. The offered QoS of each
+receive time, through pv_gait.ros.bag.rosbag.BagWriter. The offered QoS of each
 topic comes from discovery (the publishers' profiles), as rosbag2 does.
 
 Once it has received the robot's first joint states, odometry and stability
@@ -27,8 +27,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-from pv_gait.bag.rosbag import BagWriter, now_ns, qos_profiles_yaml
 from pv_gait.ros import contract
+from pv_gait.ros.bag.rosbag import BagWriter, now_ns, qos_profiles_yaml
 from pv_gait.ros.node_support import declare, publisher, run_node, subscription
 
 RECORDER_STATUS = "recorder: recording"

@@ -1,0 +1,203 @@
+"""Checkpoints of what a learner has learned: numpy .npz, never pickle.
+
+A checkpoint is one ``.npz`` file (loaded with ``allow_pickle=False``, so
+loading never executes code) holding the learner's arrays and a JSON document
+``meta`` with the format version, the learner kind, its parameters, counters
+and the state of its random generator. Files are written atomically
+(temporary file in the same directory, fsync, rename), so a crash leaves
+either the old or the new checkpoint, never half of one.
+
+Everything is validated on load; any problem raises :class:`CheckpointError`
+naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.learners import (
+    HandCodedGait,
+    PartialViewLearner,
+    PVConfig,
+    QConfig,
+    QLearner,
+)
+from pv_gait.core.learners.base import Learner
+
+FORMAT = "pv_gait-checkpoint"
+VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used."""
+
+
+def _rng_state(rng: np.random.Generator) -> dict:
+    state = rng.bit_generator.state
+    return json.loads(json.dumps(state, default=int))
+
+
+def _restore_rng(state: dict) -> np.random.Generator:
+    name = state.get("bit_generator")
+    if name != "PCG64":
+        raise ValueError(f"unsupported bit generator {name!r}")
+    bit = np.random.PCG64()
+    bit.state = state
+    return np.random.Generator(bit)
+
+
+def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
+    """(meta, arrays) describing ``learner`` completely."""
+    meta: dict[str, Any] = {"format": FORMAT, "version": VERSION, "n_features": learner.n_features,
+                            "n_actions": learner.n_actions}
+    arrays: dict[str, np.ndarray] = {}
+    if isinstance(learner, PartialViewLearner):
+        meta.update(kind="pv", config=asdict(learner.config), steps=learner.steps, q_min=learner.q_min, q_max=learner.q_max,
+                    views_generated=learner.views_generated, views_removed=learner.views_removed, rng=_rng_state(learner.rng))
+        arrays = {"masks": learner.masks, "in_use": learner.in_use, "parents": learner.parents,
+                  "creation_error": learner.creation_error, "records": learner._records, "score": learner.score,
+                  "judged": learner._judged}
+    elif isinstance(learner, QLearner):
+        keys = sorted(learner.table)
+        meta.update(kind="qlearning", config=asdict(learner.config), n_situations=learner.n_situations, rng=_rng_state(learner.rng))
+        width = len(np.packbits(np.zeros(learner.n_features, dtype=bool)))
+        arrays = {"keys": np.frombuffer(b"".join(keys), dtype=np.uint8).reshape(len(keys), width),
+                  "values": np.array([learner.table[k] for k in keys]).reshape(len(keys), learner.n_actions)}
+    elif isinstance(learner, HandCodedGait):
+        meta.update(kind="handcoded")
+    else:
+        raise TypeError(f"cannot checkpoint a {type(learner).__name__}")
+    return meta, arrays
+
+
+def save_checkpoint(learner: Learner, path: "str | Path", extra: "dict | None" = None) -> Path:
+    """Write ``learner`` to ``path`` atomically; ``extra`` (JSON-able) is stored in meta."""
+    path = Path(path)
+    meta, arrays = learner_state(learner)
+    meta["extra"] = extra or {}
+    buffer = io.BytesIO()
+    np.savez(buffer, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as fh:
+        fh.write(buffer.getvalue())
+        fh.flush()
+        os.fsync(fh.fileno())
+    tmp.replace(path)
+    return path
+
+
+def _need(cond: bool, problem: str) -> None:
+    if not cond:
+        raise ValueError(problem)
+
+
+def _dataclass_from(cls: type, values: Any) -> Any:
+    _need(isinstance(values, dict), f"{cls.__name__} parameters missing")
+    known = {f.name for f in fields(cls)}
+    _need(set(values) == known, f"{cls.__name__} parameters {sorted(values)} do not match {sorted(known)}")
+    return cls(**values)
+
+
+def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
+    config = _dataclass_from(PVConfig, meta["config"])
+    n, a = int(meta["n_features"]), int(meta["n_actions"])
+    learner = PartialViewLearner(n, a, _restore_rng(meta["rng"]), config)
+    cap = learner.capacity
+    shapes = {"masks": (cap, n), "in_use": (cap,), "parents": (cap, 2), "creation_error": (cap,),
+              "records": (cap + 1, a, 6), "score": (cap, a), "judged": (cap, a)}
+    for name, shape in shapes.items():
+        _need(name in arrays, f"array {name!r} missing")
+        _need(arrays[name].shape == shape, f"array {name!r} has shape {arrays[name].shape}, expected {shape}")
+    masks, in_use, parents = arrays["masks"].astype(bool), arrays["in_use"].astype(bool), arrays["parents"].astype(np.int64)
+    records = arrays["records"].astype(float)
+    _need(bool(in_use[:n].all()) and bool((masks[np.arange(n), np.arange(n)]).all()), "order-1 views are missing")
+    _need(bool(np.all((parents >= -1) & (parents < cap))), "component indices out of range")
+    stats = records[:cap]
+    _need(bool(np.all(np.isfinite(stats[..., :4]))), "statistics contain NaN or infinity")
+    i = stats[..., 2]
+    _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")
+    _need(bool(np.allclose(stats[..., 3], learner._c_table[i.astype(np.int64)])), "confidences disagree with their indices")
+    _need(bool(np.all(stats[..., 1] >= 0)), "negative error estimates")
+    keys = [np.packbits(m).tobytes() for m in masks[in_use]]
+    _need(len(keys) == len(set(keys)), "duplicate views")
+    learner.masks[:] = masks
+    learner.in_use[:] = in_use
+    learner.parents[:] = parents
+    learner.creation_error[:] = arrays["creation_error"]
+    learner._records[:] = records
+    learner.score[:] = arrays["score"]
+    learner._judged[:] = arrays["judged"]
+    learner._mask_f[:] = masks
+    learner._keys = {np.packbits(masks[s]).tobytes(): int(s) for s in np.flatnonzero(in_use)}
+    learner._n_views = int(in_use.sum())
+    learner._structure += 1
+    learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])
+    learner.steps, learner.views_generated, learner.views_removed = (
+        int(meta["steps"]), int(meta["views_generated"]), int(meta["views_removed"]))
+    _need(learner._n_views <= cap, "more views than mu")
+    return learner
+
+
+def _build_q(meta: dict, arrays: dict) -> QLearner:
+    config = _dataclass_from(QConfig, meta["config"])
+    n, a = int(meta["n_features"]), int(meta["n_actions"])
+    learner = QLearner(n, a, _restore_rng(meta["rng"]), config, n_situations=int(meta["n_situations"]))
+    keys, values = arrays.get("keys"), arrays.get("values")
+    _need(keys is not None and values is not None, "Q table missing")
+    width = len(np.packbits(np.zeros(n, dtype=bool)))
+    _need(keys.ndim == 2 and keys.shape[1] == width and values.shape == (keys.shape[0], a), "Q table has the wrong shape")
+    _need(bool(np.all(np.isfinite(values))), "Q values contain NaN or infinity")
+    learner.table = {bytes(k.astype(np.uint8)): values[j].astype(float).copy() for j, k in enumerate(keys)}
+    _need(len(learner.table) == keys.shape[0], "duplicate situations in the Q table")
+    return learner
+
+
+def load_checkpoint(path: "str | Path") -> tuple[Learner, dict]:
+    """(learner, extra) from a checkpoint; CheckpointError naming the file and the problem."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except FileNotFoundError:
+        raise CheckpointError(f"checkpoint {path}: no such file") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+        raise CheckpointError(f"checkpoint {path}: not a readable .npz file ({type(exc).__name__}: {exc})") from None
+    try:
+        _need("meta" in arrays, "no 'meta' entry (not a pv_gait checkpoint)")
+        meta = json.loads(arrays.pop("meta").astype(np.uint8).tobytes().decode())
+        _need(isinstance(meta, dict) and meta.get("format") == FORMAT, "not a pv_gait checkpoint")
+        _need(meta.get("version") == VERSION, f"format version {meta.get('version')!r}, this pv_gait reads {VERSION}")
+        kind = meta.get("kind")
+        if kind == "pv":
+            learner: Learner = _build_pv(meta, arrays)
+        elif kind == "qlearning":
+            learner = _build_q(meta, arrays)
+        elif kind == "handcoded":
+            learner = HandCodedGait(int(meta["n_features"]), int(meta["n_actions"]))
+        else:
+            raise ValueError(f"unknown learner kind {kind!r}")
+        return learner, meta.get("extra", {})
+    except CheckpointError:
+        raise
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError, json.JSONDecodeError, OverflowError) as exc:
+        raise CheckpointError(f"checkpoint {path}: {exc}") from None
+
+
+def set_aside(path: "str | Path") -> Path:
+    """Move a refused checkpoint out of the way (never overwrite it): ``<name>.rejected-<n>``."""
+    path = Path(path)
+    for n in range(1, 10000):
+        target = path.with_name(f"{path.name}.rejected-{n}")
+        if not target.exists():
+            path.replace(target)
+            return target
+    raise CheckpointError(f"checkpoint {path}: too many rejected copies beside it")

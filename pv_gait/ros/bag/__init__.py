@@ -1,0 +1,1 @@
+"""Bags: rosbag2-compatible MCAP storage, decoding into the step log, and replay."""

@@ -1,0 +1,90 @@
+"""Republish a recorded run, as ``ros2 bag play`` would (the ``pv-gait replay`` command).
+
+The recorded serialized bytes are published unchanged (raw), with the
+original spacing of their receive times divided by ``rate``, optionally only
+some topics, optionally in a loop. /clock is replayed from the bag, so nodes
+with ``use_sim_time`` follow the recorded sim time. Publishers use each
+topic's recorded offered QoS (reliable/best effort, volatile/transient local,
+depth), so a replay is a drop-in source for the feature detector, the learner
+or any subscriber.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+import yaml
+
+from pv_gait.ros.bag.rosbag import BagError, bag_info, read_messages
+
+
+def _qos_from_yaml(text: str):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    try:
+        profile = (yaml.safe_load(text) or [{}])[0]
+    except yaml.YAMLError:
+        profile = {}
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if profile.get("history") in ("keep_all", 2) else HistoryPolicy.KEEP_LAST,
+        depth=max(1, int(profile.get("depth", 10) or 10)),
+        reliability=ReliabilityPolicy.BEST_EFFORT if profile.get("reliability") in ("best_effort", 2) else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if profile.get("durability") in ("transient_local", 1) else DurabilityPolicy.VOLATILE,
+    )
+
+
+def message_class(type_name: str) -> type:
+    """The generated Python class of ``pkg/msg/Type``."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise BagError(f"not a message type name: {type_name!r}")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+    except (ImportError, AttributeError):
+        raise BagError(f"message type {type_name} is not installed") from None
+
+
+def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = None, loop: bool = False,
+           wait_for_subscribers: float = 2.0, quiet: bool = False) -> int:
+    """Publish the bag's messages with their original timing; returns the number published."""
+    import rclpy
+    from rclpy.node import Node
+
+    if rate <= 0:
+        raise ValueError(f"--rate must be positive, got {rate}")
+    info = bag_info(bag)
+    meta = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
+    selected = set(meta) if not topics else set(topics)
+    unknown = selected - set(meta)
+    if unknown:
+        raise BagError(f"topics not in the bag: {sorted(unknown)}; it has {sorted(meta)}")
+    rclpy.init()
+    node = Node("pv_gait_replay")
+    published = 0
+    try:
+        pubs = {t: node.create_publisher(message_class(meta[t]["type"]), t, _qos_from_yaml(meta[t]["offered_qos_profiles"]))
+                for t in selected}
+        deadline = time.monotonic() + wait_for_subscribers
+        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
+            time.sleep(0.05)  # let late joiners match before the first message
+        while True:
+            start_wall, start_bag = None, None
+            for msg in read_messages(bag, selected):
+                if start_wall is None:
+                    start_wall, start_bag = time.perf_counter(), msg.log_time_ns
+                due = start_wall + (msg.log_time_ns - start_bag) / 1e9 / rate
+                delay = due - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                pubs[msg.topic].publish(msg.data)
+                published += 1
+            if not loop:
+                break
+        if not quiet:
+            print(f"replayed {published} messages from {bag} at rate {rate}")
+        return published
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,286 @@
+"""``pv-gait bench``: speed of the in-process control loop, measured, not guessed.
+
+Runs every algorithm in the same process, interleaved over several repeats so
+that the ratios compare runs made under the same machine load, and prints the
+median steps/s of each with the spread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.learners import ALGORITHMS
+from pv_gait.core.runner import run
+from pv_gait.core.task import TaskConfig
+from pv_gait.tools.report import markdown_table
+
+
+def bench_inprocess(steps: int, repeats: int, n_irrelevant: int = 0) -> dict[str, dict[str, float]]:
+    """Median and range of steps/s of simulator + features + learner, per algorithm."""
+    rates: dict[str, list[float]] = {alg: [] for alg in ALGORITHMS}
+    task = TaskConfig(n_irrelevant=n_irrelevant)
+    for repeat in range(repeats):
+        for alg in ALGORITHMS:  # interleaved: each repeat sees every algorithm
+            result = run(alg, repeat, steps, task)
+            rates[alg].append(steps / result.seconds)
+    return {alg: {"median": float(np.median(r)), "min": float(np.min(r)), "max": float(np.max(r)), "runs": len(r)}
+            for alg, r in rates.items()}
+
+
+def _quantiles(seconds: np.ndarray) -> dict[str, float]:
+    return {"p50_ms": float(np.percentile(seconds, 50) * 1e3), "p99_ms": float(np.percentile(seconds, 99) * 1e3)}
+
+
+def bench_pingpong(round_trips: int, env: dict[str, str], log_dir: Path) -> dict[str, float]:
+    """Bare two-process rclpy round trips (UInt8MultiArray), the ceiling of any ROS loop here."""
+    from pv_gait.ros.graph import NodeProcess
+    from pv_gait.tools.pingpong import ping
+
+    echo = NodeProcess("pong", [sys.executable, "-m", "pv_gait.tools.pingpong"], env, log_dir / "pong.log")
+    echo.start()
+    try:
+        rtts = ping(round_trips)
+    finally:
+        echo.stop()
+    return {"round_trips_per_s": float(len(rtts) / rtts.sum()), **_quantiles(rtts)}
+
+
+def peak_rss_mb(pid: int) -> float:
+    """Peak resident set size (VmHWM) of a process in MiB."""
+    for line in (Path("/proc") / str(pid) / "status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def bench_ros_loop(steps: int, algorithm: str, domain_id: int, log_dir: Path, record: bool = False,
+                   warmup: int = 200, robot: str = "hexapod_sim") -> dict[str, Any]:
+    """Lockstep loop through the three node processes (and the recorder if ``record``):
+    steps/s, per-step latency and the peak RSS of every node process.
+
+    A watcher in this process records when each step's odometry arrives; the
+    per-step latency is the interval between consecutive steps (one full
+    robot -> features -> learner -> robot cycle).
+    """
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    config = GraphConfig(steps=steps + warmup, log_dir=log_dir, algorithm=algorithm, robot=robot,
+                         domain_id=domain_id,
+                         record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0)
+    with GraphRun(config) as graph:
+        graph.follow()
+        rss = {p.name: round(peak_rss_mb(p.proc.pid), 1) for p in graph.processes if p.alive}
+    arrivals = graph.arrivals
+    times = np.array([arrivals[k] for k in range(warmup, steps + warmup + 1) if k in arrivals])
+    if times.size < steps // 2:
+        raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
+    gaps = np.diff(times)
+    return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
+            "peak_rss_mb": rss, "recording": record, "robot": robot}
+
+
+def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
+    """Lockstep physics control steps/s of the MuJoCo hexapod alone (no ROS): the tripod
+    gait (every step executed) and random commands (vetoed ones hold the pose for a step)."""
+    from hexapod_sim.model import TRIPOD_A, TRIPOD_B
+    from hexapod_sim.mujoco_model import MujocoHexapod
+
+    rates: dict[str, list[float]] = {"tripod gait": [], "random commands": []}
+    physics = 0
+    for repeat in range(repeats):
+        rng = np.random.default_rng(repeat)
+        for case in rates:
+            robot = MujocoHexapod(np.random.default_rng(repeat))
+            actions = ([(TRIPOD_A, 0, TRIPOD_B, 0)[k % 4] for k in range(steps)] if case == "tripod gait"
+                       else [int(a) for a in rng.integers(64, size=steps)])
+            before = robot.physics_steps
+            t = time.perf_counter()
+            for a in actions:
+                robot.step(a)
+            rates[case].append(steps / (time.perf_counter() - t))
+            if case == "tripod gait":  # every step executed: the physics of one control step
+                physics = (robot.physics_steps - before) // steps
+    out: dict[str, Any] = {case: {"median": float(np.median(r)), "min": float(np.min(r)), "max": float(np.max(r))}
+                           for case, r in rates.items()}
+    out["physics_steps_per_control_step"] = int(physics)
+    out["physics_seconds_per_control_step"] = robot.config.step_time
+    return out
+
+
+def bench_pv_phases(steps: int, seed: int = 0) -> dict[str, float]:
+    """Microseconds per step of each phase of the in-process PV loop (features, action
+    selection, statistics update, view management, simulator), from one run."""
+    import pv_gait.core.learners.partial_views as pvm
+    from hexapod_sim.model import HexapodModel
+    from pv_gait.core.features import FeatureDetector
+
+    spent = {"features": 0.0, "action selection": 0.0, "statistics update": 0.0, "view management": 0.0, "simulator": 0.0}
+    originals = []
+
+    def timed(owner: type, name: str, phase: str) -> None:
+        original = getattr(owner, name)
+        originals.append((owner, name, original))
+
+        def wrapper(*a, **k):
+            t = time.perf_counter()
+            try:
+                return original(*a, **k)
+            finally:
+                spent[phase] += time.perf_counter() - t
+
+        setattr(owner, name, wrapper)
+
+    timed(FeatureDetector, "detect", "features")
+    timed(pvm.PartialViewLearner, "act", "action selection")
+    timed(pvm.PartialViewLearner, "_update_statistics", "statistics update")
+    timed(pvm.PartialViewLearner, "_manage_views", "view management")
+    timed(HexapodModel, "step", "simulator")
+    try:
+        result = run("pv", seed, steps)
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+    out = {phase: round(t / steps * 1e6, 1) for phase, t in spent.items()}
+    out["total (loop)"] = round(result.seconds / steps * 1e6, 1)
+    return out
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    cpu = "unknown"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    versions = {}
+    for package in ("numpy", "ros-jazzy-rclpy", "mcap"):
+        try:
+            versions[package] = version(package)
+        except PackageNotFoundError:
+            versions[package] = "not installed"
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), **versions}
+
+
+def memory_values() -> dict[str, int]:
+    """Values stored with the paper's accounting."""
+    from pv_gait.tools.experiments import memory_table
+
+    out = {}
+    for row in memory_table():
+        out[f"PV (K={row['n_irrelevant']})"] = row["pv_values"]
+        out[f"Q-learning table (K={row['n_irrelevant']})"] = row["qlearning_values"]
+    return out
+
+
+def markdown(r: dict[str, Any]) -> str:
+    """docs/benchmarks.md from the results."""
+    m = r["machine"]
+    lines = ["# Benchmarks", "", "Generated by `pv-gait bench` (`make bench`) from `bench/results.json`.", "",
+             f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
+             f"ros-jazzy-rclpy {m['ros-jazzy-rclpy']}, mcap {m['mcap']}.", "",
+             f"## In-process loop (simulator + features + learner), {r['steps']} steps x {r['repeats']} interleaved repeats", "",
+             ]
+    lines += markdown_table(("algorithm", "median steps/s", "min", "max"),
+                            [(alg, *(f"{v[q]:,.0f}" for q in ("median", "min", "max"))) for alg, v in r["inprocess"].items()], "lrrr")
+    lines += ["", f"PV / Q-learning: {r['pv_over_qlearning']:.2f} (target: PV >= 10,000 steps/s and >= 0.5 of Q-learning).", "",
+              "## PV per-step cost by phase (us)", ""]
+    lines += markdown_table(("phase", "us/step"), r["pv_phases_us"].items(), "lr")
+    lines += ["", "## Memory (values stored, the paper's accounting)", ""]
+    lines += markdown_table(("learner", "values"), [(k, f"{v:,}") for k, v in r["memory_values"].items()], "lr")
+    if "mujoco" in r:
+        mj = r["mujoco"]
+        lines += ["", f"## MuJoCo hexapod, lockstep physics without ROS ({mj['physics_steps_per_control_step']} physics steps, "
+                  f"{mj['physics_seconds_per_control_step']:.2f} s of physics per executed control step)", "",
+                  ]
+        lines += markdown_table(("commands", "median control steps/s", "min", "max"),
+                                [(case, *(f"{mj[case][q]:,.0f}" for q in ("median", "min", "max")))
+                                 for case in ("tripod gait", "random commands")], "lrrr")
+        lines += ["", "Target: at least 200 control steps/s."]
+    if "ros_loop" in r:
+        pp = r["ros_pingpong"]
+        lines += ["", "## ROS lockstep loop (three node processes)", "",
+                  f"Bare 2-process rclpy ping-pong in the same run: {pp['round_trips_per_s']:,.0f} round trips/s, "
+                  f"p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms.", "",
+                  ]
+        lines += markdown_table(
+            ("case", "steps/s", "p50 ms", "p99 ms", "/ ping-pong", "peak RSS per node (MiB)"),
+            [(case, f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
+              f"{v['steps_per_s'] / pp['round_trips_per_s']:.2f}", ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()))
+             for case, v in r["ros_loop"].items()], "lrrrrl")
+    return "\n".join(lines) + "\n"
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """``pv-gait bench``."""
+    results: dict = {"machine": machine(), "inprocess": bench_inprocess(args.steps, args.repeats),
+                     "steps": args.steps, "repeats": args.repeats}
+    print(f"in-process loop (simulator + features + learner), {args.steps} steps x {args.repeats} repeats, interleaved:")
+    for alg, r in results["inprocess"].items():
+        print(f"  {alg:10s} median {r['median']:>9,.0f} steps/s  (min {r['min']:,.0f}, max {r['max']:,.0f})")
+    ratio = results["inprocess"]["pv"]["median"] / results["inprocess"]["qlearning"]["median"]
+    results["pv_over_qlearning"] = ratio
+    print(f"  ratio PV / Q-learning: {ratio:.2f}")
+    results["pv_phases_us"] = bench_pv_phases(args.steps)
+    print("PV per-step cost by phase (us): " + ", ".join(f"{k} {v}" for k, v in results["pv_phases_us"].items()))
+    results["memory_values"] = memory_values()
+    print("values stored: " + ", ".join(f"{k} {v:,}" for k, v in results["memory_values"].items()))
+    mj = results["mujoco"] = bench_mujoco(args.mujoco_steps, args.repeats)
+    print(f"MuJoCo hexapod, lockstep physics (no ROS), {args.mujoco_steps} steps x {args.repeats}: "
+          f"tripod gait {mj['tripod gait']['median']:,.0f} control steps/s, random commands "
+          f"{mj['random commands']['median']:,.0f} ({mj['physics_steps_per_control_step']} physics steps of "
+          f"{mj['physics_seconds_per_control_step']:.2f} s per executed control step)")
+    if args.ros_steps:
+        from pv_gait.ros.graph import ros_environment
+
+        env = ros_environment(args.domain_id)
+        os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
+        log_dir = Path(tempfile.mkdtemp(prefix="pv_gait_bench_"))
+        results["ros_pingpong"] = bench_pingpong(args.ros_steps, env, log_dir)
+        results["ros_loop"] = {alg: bench_ros_loop(args.ros_steps, alg, args.domain_id, log_dir / alg) for alg in ("pv", "handcoded")}
+        results["ros_loop"]["pv_recording"] = bench_ros_loop(args.ros_steps, "pv", args.domain_id, log_dir / "pv_recording", record=True)
+        results["ros_loop"]["pv_mujoco"] = bench_ros_loop(args.ros_steps, "pv", args.domain_id, log_dir / "pv_mujoco", robot="hexapod_mujoco")
+        pp = results["ros_pingpong"]
+        print(f"ROS (3 node processes, lockstep, {args.ros_steps} steps; node logs in {log_dir}):")
+        print(f"  bare 2-process rclpy ping-pong: {pp['round_trips_per_s']:,.0f} round trips/s, "
+              f"p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms")
+        for alg, r in results["ros_loop"].items():
+            print(f"  loop with {alg:9s}: {r['steps_per_s']:,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
+                  f"({r['steps_per_s'] / pp['round_trips_per_s']:.2f} of the ping-pong rate)")
+        for alg, r in results["ros_loop"].items():
+            print(f"  peak RSS ({alg}): " + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    if args.markdown:
+        Path(args.markdown).write_text(markdown(results))
+        print(f"wrote {args.markdown}")
+    return 0
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``bench`` on the pv-gait command line."""
+    from pv_gait.tools.args import add_domain_id_argument, nonnegative_int, positive_int
+
+    p = sub.add_parser("bench", help="measure steps/s of every algorithm in the same run")
+    p.add_argument("--steps", type=positive_int, default=20000, help="steps per run (default 20000)")
+    p.add_argument("--repeats", type=positive_int, default=5, help="runs per algorithm (default 5)")
+    p.add_argument("--mujoco-steps", type=positive_int, default=400, help="MuJoCo control steps per run (default 400)")
+    p.add_argument("--ros-steps", type=nonnegative_int, default=3000, help="steps of the ROS loop case (0: skip it; default 3000)")
+    add_domain_id_argument(p, " of the ROS cases")
+    p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--markdown", help="also write a markdown report (docs/benchmarks.md)")
+    p.set_defaults(func=cmd_bench)

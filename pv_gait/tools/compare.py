@@ -1,0 +1,310 @@
+"""``pv-gait compare``: partial views against Q-learning, DQN, PPO and XCS on one environment.
+
+Every learner gets the same environment (``pv_gait/HexapodGait-v0``, 200-step
+episodes), the same seeds and the same step budget. Reported per learner and
+K: the online average reward (exploration included, the paper's metric) over
+the last 10% of the run, the greedy evaluation reward of the final policy,
+steps to 90% of the optimum, wall-clock seconds and memory. Each peer runs
+with its library defaults and with one tuned setting, picked among a few
+candidates (``pv_gait.tools.peers.CANDIDATES``) on seeds disjoint from the reported
+ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.arms import (
+    BIN,
+    CROSSING_WINDOW,
+    FINAL_FRACTION,
+    bin_rewards,
+    final_means,
+    steps_to_90pct,
+)
+from pv_gait.core.learners.base import GreedyPolicy
+from pv_gait.core.runner import make_env, run
+from pv_gait.core.stats import mean_ci95
+from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
+from pv_gait.tools.report import markdown_table, software_versions
+
+#: The project's own learners (run through pv_gait.core.runner).
+OWN = ("pv", "qlearning")
+#: Greedy evaluation: this many steps on a posture stream no learning run used.
+EVAL_STEPS = 2000
+EVAL_SEED_OFFSET = 1_000_000
+#: Seeds of the tuning runs: disjoint from the reported seeds 0..n-1.
+TUNE_SEED_BASE = 100
+
+
+@dataclass(frozen=True)
+class Job:
+    """One learning run."""
+
+    learner: str
+    setting: str
+    """``default``, ``tuned`` or ``candidate<i>`` (tuning)."""
+    params: tuple[tuple[str, Any], ...]
+    seed: int
+    k: int
+    steps: int
+
+
+@dataclass
+class Outcome:
+    """What one run measured."""
+
+    job: Job
+    binned: np.ndarray
+    seconds: float
+    memory: dict[str, int]
+    greedy: float
+
+
+def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
+    """Average reward of ``policy(obs) -> action`` over ``steps`` steps, without learning."""
+    env = make_env(TaskConfig(n_irrelevant=k))
+    obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed)
+    total = 0.0
+    for _ in range(steps):
+        obs, r, _, truncated, _ = env.step(policy(obs))
+        total += r
+        if truncated:
+            obs, _ = env.reset()
+    return total / steps
+
+
+def run_job(job: Job) -> Outcome:
+    """Run one job (in a worker process)."""
+    if job.learner in OWN:
+        result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k))
+        greedy = GreedyPolicy(result.learner)
+        score = evaluate(lambda obs: greedy.act(obs.view(bool)), job.k, job.seed)
+        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score)
+    from pv_gait.tools.peers import run_peer
+
+    peer = run_peer(job.learner, dict(job.params), job.seed, job.k, job.steps)
+    score = evaluate(peer.policy, job.k, job.seed)
+    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score)
+
+
+def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
+    from tqdm import tqdm
+
+    if workers == 1:
+        return [run_job(j) for j in tqdm(jobs, unit="run", disable=not progress)]
+    out = []
+    # Longest runs first so the pool does not wait on one straggler at the end.
+    order = sorted(jobs, key=lambda j: {"xcs": 0, "ppo": 1, "dqn": 2}.get(j.learner, 3))
+    # A fresh process per run: torch and xcsf each bring an OpenMP runtime, and
+    # the two in one process crashed xcsf here (stack overflow in a worker).
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool:
+        futures = [pool.submit(run_job, j) for j in order]
+        for f in tqdm(as_completed(futures), total=len(futures), unit="run", disable=not progress):
+            out.append(f.result())
+    return out
+
+
+def tune(peers: list[str], steps: int, seeds: int, workers: int, progress: bool) -> dict[str, Any]:
+    """Pick each peer's best candidate by online final reward on the tuning seeds (K = 0)."""
+    from pv_gait.tools.peers import CANDIDATES
+
+    jobs = [Job(p, f"candidate{i}", tuple(sorted(c.items())), TUNE_SEED_BASE + s, 0, steps)
+            for p in peers for i, c in enumerate([{}] + CANDIDATES[p]) for s in range(seeds)]
+    outcomes = _pool_map(jobs, workers, progress)
+    report: dict[str, Any] = {}
+    for p in peers:
+        scores = []
+        for i, c in enumerate([{}] + CANDIDATES[p]):
+            finals = [final_means(o.binned) for o in outcomes if o.job.learner == p and o.job.setting == f"candidate{i}"]
+            scores.append({"params": c, "online_final_mean": round(float(np.mean(finals)), 3)})
+        best = max(range(len(scores)), key=lambda i: scores[i]["online_final_mean"])
+        report[p] = {"tried": scores, "chosen": scores[best]["params"],
+                     "seeds": [TUNE_SEED_BASE + s for s in range(seeds)], "n_irrelevant": 0, "steps": steps}
+    return report
+
+
+def summarise(outcomes: list[Outcome]) -> list[dict[str, Any]]:
+    """One row per (K, learner, setting)."""
+    rows = []
+    keys = dict.fromkeys((o.job.k, o.job.learner, o.job.setting) for o in outcomes)
+    for k, learner, setting in keys:
+        group = sorted((o for o in outcomes if (o.job.k, o.job.learner, o.job.setting) == (k, learner, setting)),
+                       key=lambda o: o.job.seed)
+        curves = np.stack([o.binned for o in group])
+        online, online_ci = mean_ci95(final_means(curves))
+        greedy, greedy_ci = mean_ci95(np.array([o.greedy for o in group]))
+        rows.append({
+            "n_irrelevant": k, "learner": learner, "setting": setting, "seeds": len(group),
+            "steps": group[0].job.steps, "params": dict(group[0].job.params),
+            "online_final_mean": round(float(online), 3), "online_final_ci95": round(float(online_ci), 3),
+            "greedy_mean": round(float(greedy), 3), "greedy_ci95": round(float(greedy_ci), 3),
+            "steps_to_90pct": steps_to_90pct(curves),
+            "seconds_median": round(float(np.median([o.seconds for o in group])), 2),
+            "memory": {key: int(np.median([o.memory[key] for o in group])) for key in group[0].memory},
+            "curve_mean": [round(float(v), 3) for v in curves.mean(axis=0)],
+            "curve_ci95": [round(float(v), 3) for v in mean_ci95(curves)[1]],
+        })
+    return rows
+
+
+def plot(rows: list[dict[str, Any]], k: int, path: Path) -> None:
+    """Learning curves (mean and 95% CI across seeds) of every learner for one K."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
+    per = CROSSING_WINDOW // BIN
+    for row in (r for r in rows if r["n_irrelevant"] == k):
+        mean, half = np.array(row["curve_mean"]), np.array(row["curve_ci95"])
+        usable = mean.size - mean.size % per
+        mean, half = mean[:usable].reshape(-1, per).mean(axis=1), half[:usable].reshape(-1, per).mean(axis=1)
+        x = (np.arange(mean.size) + 1) * CROSSING_WINDOW
+        style = "-" if row["setting"] != "default" else ":"
+        line, = ax.plot(x, mean, style, label=f"{row['learner']} ({row['setting']})")
+        ax.fill_between(x, mean - half, mean + half, color=line.get_color(), alpha=0.15, linewidth=0)
+    ax.axhline(OPTIMAL_AVERAGE, color="grey", linestyle="--", linewidth=0.8, label="optimum (25)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(f"online average reward per {CROSSING_WINDOW} steps")
+    ax.set_title(f"HexapodGait-v0, K = {k} irrelevant features ({rows[0]['seeds']} seeds, 95% CI)", fontsize=10)
+    ax.set_ylim(-55, 30)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _memory_text(memory: dict[str, int]) -> str:
+    text = f"{memory['values']:,}"
+    if "replay_values" in memory:
+        text += f" (+{memory['replay_values']:,} replay)"
+    if "classifiers" in memory:
+        text += f" ({memory['classifiers']:,} classifiers)"
+    return text
+
+
+def markdown(report: dict[str, Any]) -> str:
+    """docs/compare.md."""
+    lines = ["# Partial views against the learners people would pick instead", "",
+             f"`pv-gait compare` on this machine: {report['seeds']} seeds (0..{report['seeds'] - 1}), "
+             f"{report['steps']:,} environment steps each, `pv_gait/HexapodGait-v0` with 200-step episodes. "
+             f"Online = average reward over the last {int(FINAL_FRACTION * 100)}% of the run, exploration "
+             f"included (the paper's metric); greedy = the final policy without exploration over "
+             f"{EVAL_STEPS:,} steps of fresh postures; steps to 90% = first step at which the "
+             f"{CROSSING_WINDOW}-step moving average of the mean curve reaches 22.5; seconds = median wall clock "
+             f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
+             f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds.", ""]
+    for k in report["ks"]:
+        lines += [f"## K = {k} irrelevant features", "", f"![curves](results/compare/compare_k{k}.png)", ""]
+        lines += markdown_table(
+            ("learner", "setting", "online final", "greedy", "steps to 90%", "seconds", "memory"),
+            [(r["learner"], r["setting"], f"{r['online_final_mean']:.2f} +- {r['online_final_ci95']:.2f}",
+              f"{r['greedy_mean']:.2f} +- {r['greedy_ci95']:.2f}", r["steps_to_90pct"], f"{r['seconds_median']:.1f}",
+              _memory_text(r["memory"])) for r in report["rows"] if r["n_irrelevant"] == k], "llrrrrr")
+        lines.append("")
+    if report.get("tuning"):
+        lines += ["## Settings", "", "`default` = the library's defaults (XCS: ternary conditions, integer actions, "
+                  "constant predictions, the library's p_explore 0.9). `tuned` = the best of the candidates below by "
+                  f"online final reward on seeds {report['tuning'][next(iter(report['tuning']))]['seeds']} "
+                  "(K = 0, same budget), disjoint from the reported seeds. PV and Q-learning use the paper's "
+                  "parameters (config/paper.yaml), untuned.", ""]
+        lines += markdown_table(
+            ("peer", "candidate", "online final on tuning seeds", "chosen"),
+            [(peer, f"`{json.dumps(cand['params']) if cand['params'] else 'defaults'}`", f"{cand['online_final_mean']:.2f}",
+              "yes" if cand["params"] == t["chosen"] else "") for peer, t in report["tuning"].items() for cand in t["tried"]],
+            "llrl")
+        lines.append("")
+    lines += [f"Wall clock of the whole comparison: {report['wall_clock_seconds']:,.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_seeds: int, workers: int,
+                out_json: Path, out_md: Path, plots: Path, progress: bool = True) -> dict[str, Any]:
+    """Tune the peers, run every learner, write the JSON, the markdown and one PNG per K."""
+    started = time.perf_counter()
+    tuning = tune(peers, steps, tune_seeds, workers, progress) if peers and tune_seeds else {}
+    jobs = [Job(name, "paper", (), s, k, steps) for k in ks for name in OWN for s in range(seeds)]
+    for p in peers:
+        settings = {"default": {}, **({"tuned": tuning[p]["chosen"]} if p in tuning else {})}
+        if settings.get("tuned") == {}:
+            settings.pop("tuned")  # the defaults won the tuning
+        jobs += [Job(p, name, tuple(sorted(params.items())), s, k, steps)
+                 for k in ks for name, params in settings.items() for s in range(seeds)]
+    rows = summarise(_pool_map(jobs, workers, progress))
+    rows.sort(key=lambda r: (r["n_irrelevant"], (list(OWN) + peers).index(r["learner"]), r["setting"]))
+    report = {"seeds": seeds, "steps": steps, "ks": ks, "rows": rows, "tuning": tuning,
+              "versions": software_versions() | _peer_versions(),
+              "wall_clock_seconds": round(time.perf_counter() - started, 1)}
+    plots.mkdir(parents=True, exist_ok=True)
+    for k in ks:
+        plot(rows, k, plots / f"compare_k{k}.png")
+    out_json.parent.mkdir(parents=True, exist_ok=True)
+    out_json.write_text(json.dumps(report, indent=1) + "\n")
+    out_md.write_text(markdown(report))
+    return report
+
+
+def _peer_versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for dist in ("torch", "stable-baselines3", "xcsf", "gymnasium"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            pass
+    return out
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """``pv-gait compare``."""
+    from pv_gait.tools.peers import PEERS, peers_available
+
+    peers = [p for p in args.peers.split(",") if p] if args.peers else []
+    unknown = set(peers) - set(PEERS)
+    if unknown:
+        raise ValueError(f"unknown peers {sorted(unknown)}; choose from {', '.join(PEERS)}")
+    if peers and peers_available():
+        raise ValueError(peers_available())
+    ks = [int(k) for k in args.k.split(",")]
+    if any(k < 0 for k in ks):
+        raise ValueError("--k values must be >= 0")
+    if args.steps < CROSSING_WINDOW:
+        raise ValueError(f"--steps must be at least {CROSSING_WINDOW}")
+    report = run_compare(args.seeds, args.steps, ks, peers, args.tune_seeds, args.jobs, Path(args.json),
+                         Path(args.markdown), Path(args.plots), progress=not args.quiet)
+    print(Path(args.markdown).read_text())
+    print(f"wrote {args.json}, {args.markdown}, {args.plots}/compare_k*.png in {report['wall_clock_seconds']} s")
+    return 0
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``compare`` on the pv-gait command line."""
+    from pv_gait.tools.args import nonnegative_int, positive_int
+
+    p = sub.add_parser("compare", help="PV vs Q-learning, SB3 DQN/PPO and XCS on HexapodGait-v0 (needs .[peers])")
+    p.add_argument("--seeds", type=positive_int, default=10, help="reported seeds 0..n-1 (default 10)")
+    p.add_argument("--steps", type=positive_int, default=30000, help="environment steps per run (default 30000)")
+    p.add_argument("--k", default="0,6", help="irrelevant feature counts, comma separated (default 0,6)")
+    p.add_argument("--peers", default="dqn,ppo,xcs", help="peers to run, comma separated ('' for none)")
+    p.add_argument("--tune-seeds", type=nonnegative_int, default=2,
+                   help=f"tuning seeds from {TUNE_SEED_BASE} (default 2; 0: defaults only)")
+    p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
+    p.add_argument("--json", default="docs/compare.json", help="JSON report (default docs/compare.json)")
+    p.add_argument("--markdown", default="docs/compare.md", help="markdown report (default docs/compare.md)")
+    p.add_argument("--plots", default="docs/results/compare", help="PNG directory (default docs/results/compare)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_compare)

@@ -1,0 +1,327 @@
+"""``pv-gait fault``: a fault campaign against the running node graph, with one summary.
+
+Runs the graph as ``pv-gait bringup`` does (lockstep, recording, restart
+policy) and, from inside the watcher:
+
+1. injects adversarial inputs on every topic a node consumes (wrong lengths,
+   unknown or duplicate names, NaN/inf, out-of-range angles, negative forces,
+   wrong feature layouts, malformed stability reports, stale and future
+   steps) and reads back, from each consumer's ``/diagnostics`` status, how
+   many it rejected;
+2. SIGKILLs the nodes one after the other at fixed steps; bringup restarts
+   them and the graph resynchronises;
+3. follows the learner's progress (its status carries the transitions it has
+   learned and its last step), so that every fault's cost in learned
+   transitions is measured: the gap between the transitions the robot
+   produced and those the learner holds.
+
+The summary: faults injected and survived, inputs tried and rejected, and the
+learned transitions lost per fault against what the checkpoint interval
+allows (a learner kill loses at most ``checkpoint_every``; any other fault
+loses nothing). Exit status 0 only if every claim holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.steplog import StepLog
+from pv_gait.ros.graph import GraphConfig, GraphRun
+from pv_gait.tools.args import graph_run_options, positive_int
+
+#: Which node consumes (and must reject) each input topic.
+CONSUMERS = {"joint_states": "feature_detector", "features": "learner", "odometry": "learner",
+             "stability": "learner", "leg_commands": "hexapod_sim"}
+#: Steps the graph must go on after a fault before the next one.
+RECOVERY_STEPS = 200
+#: Steps between two kills at least.
+KILL_SPACING = 300
+#: Nodes killed in turn, the learner twice.
+KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner")
+
+
+def adversarial_inputs(step: int, n_irrelevant: int = 0) -> list[tuple[str, Any]]:
+    """(topic key, message) pairs that the consumer of each topic must reject at ``step``.
+
+    ``step`` is the current step of the graph: stale messages use step - 50,
+    future commands step + 1000; nothing here is valid for the current step.
+    """
+    from pv_gait.core.features import feature_names
+    from pv_gait.ros import contract
+
+    stale, future = max(0, step - 50), step + 1000
+    names = feature_names(n_irrelevant)
+    out: list[tuple[str, Any]] = []
+
+    def joints(mutate) -> Any:
+        msg = contract.joint_states_msg(step, np.zeros(6), np.zeros(6), np.full(6, 10.0 / 6))
+        mutate(msg)
+        return msg
+
+    def set_(attr: str, index: int, value: Any):
+        def mutate(msg: Any) -> None:
+            values = list(getattr(msg, attr))
+            values[index] = value
+            setattr(msg, attr, values)
+        return mutate
+
+    out += [("joint_states", joints(lambda m: setattr(m, "position", list(m.position)[:-1]))),  # 12 names, 11 positions
+            ("joint_states", joints(set_("name", 0, "L4_alpha"))),  # unknown joint
+            ("joint_states", joints(set_("name", 1, "L1_alpha"))),  # duplicate joint
+            ("joint_states", joints(set_("position", 2, float("nan")))),
+            ("joint_states", joints(set_("position", 3, 2.0))),  # swing angle beyond the joint limit
+            ("joint_states", joints(set_("effort", 8, -5.0))),  # negative foot force
+            ("joint_states", contract.joint_states_msg(stale, np.zeros(6), np.zeros(6), np.full(6, 10.0 / 6)))]
+
+    def features(mutate=None, at: int = step, layout: "tuple[str, ...]" = names) -> Any:
+        msg = contract.features_msg(at, layout, np.zeros(len(layout), dtype=bool))
+        if mutate is not None:
+            mutate(msg)
+        return msg
+
+    out += [("features", features(layout=feature_names(n_irrelevant + 3))),  # layout of another configuration
+            ("features", features(set_("position", 0, 0.5))),
+            ("features", features(set_("position", 5, float("inf")))),
+            ("features", features(lambda m: setattr(m, "position", list(m.position)[:-2]))),
+            ("features", features(at=stale))]
+    bad_odom = contract.odometry_msg(step, 0.0)
+    bad_odom.pose.pose.position.x = float("nan")
+    out += [("odometry", bad_odom), ("odometry", contract.odometry_msg(stale, 0.0))]
+    no_status = contract.stability_msg(step, False)
+    no_status.status = []
+    bad_flag = contract.stability_msg(step, False)
+    bad_flag.status[0].values[1].value = "maybe"
+    wrong_step = contract.stability_msg(step, False)
+    wrong_step.status[0].values[0].value = str(step + 1)
+    out += [("stability", no_status), ("stability", bad_flag), ("stability", wrong_step),
+            ("stability", contract.stability_msg(stale, False))]
+
+    def command(mutate=None, at: int = step) -> Any:
+        msg = contract.command_msg(at, 0)
+        if mutate is not None:
+            mutate(msg)
+        return msg
+
+    out += [("leg_commands", command(set_("name", 0, "L4"))),
+            ("leg_commands", command(set_("position", 1, 2.0))),
+            ("leg_commands", command(set_("position", 2, float("nan")))),
+            ("leg_commands", command(lambda m: (setattr(m, "name", list(m.name)[:5]), setattr(m, "position", list(m.position)[:5])))),
+            ("leg_commands", command(at=stale)),
+            ("leg_commands", command(at=future))]
+    return out
+
+
+@dataclass
+class Fault:
+    """One SIGKILL and what it cost."""
+
+    node: str
+    scheduled: int
+    step: int
+    time: float
+    before: "tuple[int, int] | None" = None
+    """(learned, step) of the learner's last status before the kill."""
+    after: "tuple[int, int] | None" = None
+    """(learned, step) just before the next fault, or at the end of the run."""
+    survived: bool = False
+
+    def lost(self, log: StepLog) -> "int | None":
+        """Learned transitions this fault cost: the growth of the gap between the
+        transitions the robot produced and those the learner holds. Computed after
+        the run, when the watcher has every step's report."""
+        if self.before is None or self.after is None:
+            return None
+        return gap(log, *self.after) - gap(log, *self.before)
+
+
+def gap(log: StepLog, learned: int, step: int) -> int:
+    """Transitions the robot produced up to ``step`` that the learner (holding ``learned``) does not hold."""
+    return log.learnable(step) - learned
+
+
+@dataclass
+class Campaign:
+    """The watcher hook that injects inputs and faults and measures their cost."""
+
+    inject_at: int
+    kill_steps: list[tuple[int, str]]
+    repeats: int
+    n_irrelevant: int = 0
+    publishers: dict[str, Any] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
+    progress: list[tuple[float, int, int]] = field(default_factory=list)  # the learner's (time, learned, step)
+    tried: dict[str, int] = field(default_factory=dict)
+    baseline: "dict[str, int] | None" = None
+    rejected_by_injection: "dict[str, int] | None" = None
+    injected_time: float = 0.0
+    faults: list[Fault] = field(default_factory=list)
+    phase: str = "warmup"
+
+    def attach(self, node: Any) -> None:
+        from pv_gait.ros import contract
+        from pv_gait.ros.node_support import publisher
+
+        topics = {"joint_states": contract.JOINT_STATES, "features": contract.FEATURES, "odometry": contract.ODOMETRY,
+                  "stability": contract.STABILITY, "leg_commands": contract.LEG_COMMANDS}
+        self.publishers = {key: publisher(node, topic) for key, topic in topics.items()}
+
+    def on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if not status.name.endswith(": inputs"):
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            name = status.name[: -len(": inputs")]
+            self.rejected[name] = int(values.get("rejected", 0))
+            if name == "learner" and "learned" in values:
+                self.progress.append((time.monotonic(), int(values["learned"]), int(values["step"])))
+
+    def tick(self, graph: GraphRun) -> None:
+        log, now = graph.log, time.monotonic()
+        if self.phase == "warmup" and log.last_step >= self.inject_at and set(CONSUMERS.values()) <= set(self.rejected):
+            self.baseline = dict(self.rejected)
+            for _ in range(self.repeats):
+                for key, msg in adversarial_inputs(log.last_step, self.n_irrelevant):
+                    self.publishers[key].publish(msg)
+                    self.tried[key] = self.tried.get(key, 0) + 1
+            self.injected_time, self.phase = now, "settle"
+        elif self.phase == "settle" and now - self.injected_time > 3.0:  # three status periods
+            self.rejected_by_injection = {n: self.rejected.get(n, 0) - self.baseline.get(n, 0) for n in set(CONSUMERS.values())}
+            self.phase = "kills"
+        elif self.phase == "kills" and self._recovered(log, now):
+            done = {(f.scheduled, f.node) for f in self.faults}
+            for step, name in self.kill_steps:
+                if (step, name) not in done and log.last_step >= max(step, self._earliest()):
+                    proc = graph.process(name)
+                    if proc.alive:
+                        self.faults.append(Fault(name, step, log.last_step, now, before=self.sample(before=now)))
+                        proc.proc.kill()
+                        proc.proc.wait(10)
+                    break
+
+    def _earliest(self) -> int:
+        """Kills come at least KILL_SPACING steps apart, however late the previous one was."""
+        return self.faults[-1].step + KILL_SPACING if self.faults else 0
+
+    def _recovered(self, log: StepLog, now: float) -> bool:
+        """The last fault is behind us: the graph went on for RECOVERY_STEPS and the learner
+        reported progress since, so the next fault's cost is measured on its own."""
+        if not self.faults:
+            return True
+        last = self.faults[-1]
+        return (log.last_step >= last.step + RECOVERY_STEPS
+                and any(t > last.time + 1.0 and step >= last.step + RECOVERY_STEPS // 2 for t, _, step in self.progress))
+
+    def sample(self, before: float) -> "tuple[int, int] | None":
+        """(learned, step) of the learner's last status before ``before``."""
+        samples = [(learned, step) for t, learned, step in self.progress if t <= before and step >= 0]
+        return samples[-1] if samples else None
+
+
+def run_campaign(args: argparse.Namespace) -> int:
+    """Run the graph with the campaign and print the summary; 0 if every claim holds."""
+    from pv_gait.core.params import config_dir, load_params
+    from pv_gait.core.persistence import load_checkpoint
+
+    params_file = Path(args.params_file) if args.params_file else config_dir() / "paper.yaml"
+    params = load_params(params_file)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    log_dir = Path(args.log_dir or Path(".ros") / "fault" / stamp)
+    span = args.steps - args.inject_at
+    kill_steps = [(args.inject_at + span * (i + 1) // (len(KILL_ORDER) + 1), name) for i, name in enumerate(KILL_ORDER)]
+    campaign = Campaign(args.inject_at, kill_steps, args.repeats, params.task.n_irrelevant)
+    config = GraphConfig(steps=args.steps, log_dir=log_dir, seed=params.seed, algorithm=params.algorithm,
+                         params_file=params_file, domain_id=args.domain_id, record=Path(args.runs_dir) / f"fault-{stamp}",
+                         learner={"checkpoint_every": args.checkpoint_every},
+                         max_restarts=max(args.max_restarts, KILL_ORDER.count("learner")),
+                         stall_timeout=args.stall_timeout, progress=not args.quiet)
+    print(f"pv-gait fault: {args.steps} lockstep steps, checkpoint every {args.checkpoint_every}, inputs at step "
+          f"{args.inject_at}, kills at " + ", ".join(f"{n}@{s}" for s, n in kill_steps) + f"; logs in {log_dir}")
+    with GraphRun(config, hook=campaign) as graph:
+        log = graph.follow()
+        graph.wait(1.5)  # the learner answers the last step before it is stopped
+    _, extra = load_checkpoint(log_dir / "learner.npz")  # saved by the learner at shutdown
+    final = (int(extra["learned"]), int(extra["step"]))
+    final_gap = gap(log, *final)
+    kill_times = [f.time for f in campaign.faults]
+    for i, fault in enumerate(campaign.faults):
+        proc = graph.process(fault.node)
+        following = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step
+        fault.survived = proc.restarts >= 1 and following - fault.step >= RECOVERY_STEPS
+        # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
+        fault.after = campaign.sample(before=kill_times[i + 1]) if i + 1 < len(kill_times) else final
+    return _print_summary(args, campaign, log, final_gap, graph.codes, graph.bags(),
+                          (log_dir / "learner.log").read_text(errors="replace"))
+
+
+def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, final_gap: int,
+                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]], learner_log: str) -> int:
+    from pv_gait.ros.bag.reading import load_run
+
+    ok = True
+    unseen = set(log.odometry) ^ set(log.vetoed)
+    print(f"steps: {log.last_step}; watcher reports incomplete for {len(unseen)} steps")
+    survived = sum(f.survived for f in campaign.faults)
+    print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
+    ok &= survived == len(campaign.faults) == len(KILL_ORDER)
+    allowed_total = 0
+    resumed = [int(m) for m in re.findall(r"resumed from .*: (\d+) transitions learned before", learner_log)]
+    for f in campaign.faults:
+        allowed = args.checkpoint_every if f.node == "learner" else 0
+        allowed_total += allowed
+        lost = f.lost(log)
+        within = lost is not None and 0 <= lost <= allowed
+        ok &= within
+        note = ""
+        if f.node == "learner" and resumed:
+            note = f"; resumed from a checkpoint of {resumed.pop(0)} transitions"
+        print(f"  {f.node:>16} killed (watcher at step {f.step:>6}): learned transitions lost {lost} "
+              f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'}{note})")
+    tried = sum(campaign.tried.values())
+    rejected = campaign.rejected_by_injection or {}
+    expected = {node: sum(n for key, n in campaign.tried.items() if CONSUMERS[key] == node) for node in set(CONSUMERS.values())}
+    print(f"inputs tried: {tried}; rejected: {sum(rejected.values())}; acted on: {tried - sum(rejected.values())}")
+    for node in sorted(expected):
+        print(f"  {node:>16}: tried {expected[node]}, rejected {rejected.get(node, 0)}")
+        ok &= rejected.get(node, 0) == expected[node]
+    print(f"steps lost: {final_gap} learned transitions in all; allowed by the checkpoint interval: {allowed_total} "
+          f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}); "
+          f"{'ok' if final_gap <= allowed_total else 'EXCEEDED'}")
+    ok &= final_gap <= allowed_total
+    recorded: set[int] = set()
+    for line, readable in parts:
+        print(line)
+        if readable is None:
+            ok = False
+        else:
+            recorded |= set(load_run(readable).odometry)  # the steps whose odometry is in the bag
+    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded "
+          f"({len(set(log.odometry) - recorded)} published while the recorder was down)")
+    print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
+    print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
+    return 0 if ok else 1
+
+
+def cmd_fault(args: argparse.Namespace) -> int:
+    """``pv-gait fault``."""
+    if args.inject_at >= args.steps // 2:
+        raise ValueError("--inject-at must be well before the end (less than half of --steps)")
+    return run_campaign(args)
+
+
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
+    """Register ``fault`` on the pv-gait command line."""
+    p = sub.add_parser("fault", parents=[graph_run_options("fault", stall_timeout=60.0)],
+                       help="fault campaign on the node graph: bad inputs, SIGKILLs, what each cost")
+    p.add_argument("--steps", type=positive_int, default=20000, help="lockstep steps (default 20000)")
+    p.add_argument("--checkpoint-every", type=positive_int, default=500, help="learner checkpoint interval (default 500)")
+    p.add_argument("--inject-at", type=positive_int, default=1500, help="step of the bad-input injection (default 1500)")
+    p.add_argument("--repeats", type=positive_int, default=10, help="copies of each bad input (default 10)")
+    p.add_argument("--params-file", help="ROS 2 parameter file (default: config/paper.yaml)")
+    p.set_defaults(func=cmd_fault)
