@@ -28,14 +28,7 @@ from rclpy.node import Node
 
 from hexapod_sim.model import HexapodModel
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import (
-    InputMonitor,
-    declare,
-    publisher,
-    rng_streams,
-    run_node,
-    subscription,
-)
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, rng_streams, run_node, subscription
 
 
 class HexapodSimNode(Node):

@@ -5,12 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pv_gait.core.learners.partial_views import (
-    PartialViewLearner,
-    PVConfig,
-    confidence_table,
-    interval_similarity,
-)
+from pv_gait.core.learners.partial_views import PartialViewLearner, PVConfig, confidence_table, interval_similarity
 
 
 def learner(n_features: int = 4, n_actions: int = 3, seed: int = 0, **cfg) -> PartialViewLearner:

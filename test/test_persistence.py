@@ -10,12 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pv_gait.core.persistence import (
-    CheckpointError,
-    load_checkpoint,
-    save_checkpoint,
-    set_aside,
-)
+from pv_gait.core.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import GaitTask

@@ -23,13 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.learners import (
-    HandCodedGait,
-    PartialViewLearner,
-    PVConfig,
-    QConfig,
-    QLearner,
-)
+from pv_gait.core.learners import HandCodedGait, PartialViewLearner, PVConfig, QConfig, QLearner
 from pv_gait.core.learners.base import Learner
 
 FORMAT = "pv_gait-checkpoint"

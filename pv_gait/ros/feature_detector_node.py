@@ -17,13 +17,7 @@ from rclpy.node import Node
 from pv_gait.core.features import FeatureDetector
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import (
-    InputMonitor,
-    declare,
-    publisher,
-    run_node,
-    subscription,
-)
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 
 
 class FeatureDetectorNode(Node):

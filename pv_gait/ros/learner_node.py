@@ -27,30 +27,14 @@ from rclpy.node import Node
 
 from hexapod_sim.model import N_ACTIONS
 from pv_gait.core.features import feature_names
-from pv_gait.core.learners import (
-    HandCodedGait,
-    PartialViewLearner,
-    QLearner,
-    make_learner,
-)
+from pv_gait.core.learners import HandCodedGait, PartialViewLearner, QLearner, make_learner
 from pv_gait.core.params import parameter_specs, params_from_dict
-from pv_gait.core.persistence import (
-    CheckpointError,
-    load_checkpoint,
-    save_checkpoint,
-    set_aside,
-)
+from pv_gait.core.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.steplog import StepLog
 from pv_gait.core.task import reward_from_odometry
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import (
-    InputMonitor,
-    declare,
-    publisher,
-    run_node,
-    subscription,
-)
+from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
 
 
 @dataclass

@@ -23,14 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.arms import (
-    BIN,
-    CROSSING_WINDOW,
-    FINAL_FRACTION,
-    bin_rewards,
-    final_means,
-    steps_to_90pct,
-)
+from pv_gait.core.arms import BIN, CROSSING_WINDOW, FINAL_FRACTION, bin_rewards, final_means, steps_to_90pct
 from pv_gait.core.learners.base import GreedyPolicy
 from pv_gait.core.runner import make_env, run
 from pv_gait.core.stats import mean_ci95

@@ -18,16 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.arms import (
-    BIN,
-    CROSSING_WINDOW,
-    FINAL_FRACTION,
-    Arm,
-    ArmRun,
-    final_means,
-    run_arm,
-    steps_to_90pct,
-)
+from pv_gait.core.arms import BIN, CROSSING_WINDOW, FINAL_FRACTION, Arm, ArmRun, final_means, run_arm, steps_to_90pct
 from pv_gait.core.learners import PVConfig, make_learner
 from pv_gait.core.stats import mean_ci95
 from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig

@@ -13,14 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hexapod_sim.model import (
-    LEG_LEFT,
-    LEG_ROW,
-    LEGS,
-    N_ACTIONS,
-    N_LEGS,
-    describe_action,
-)
+from hexapod_sim.model import LEG_LEFT, LEG_ROW, LEGS, N_ACTIONS, N_LEGS, describe_action
 from pv_gait.core.features import N_LEG_FEATURES, feature_names
 from pv_gait.core.learners.base import check_action
 from pv_gait.core.seeding import spawn_rngs
