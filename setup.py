@@ -39,7 +39,7 @@ setup(
         # The learners people would pick instead, for `pv-gait compare` only.
         # torch is pinned to the CPU build on disk; setuptools stays below 80
         # because torch pulls in the newest one and colcon-core requires <80.
-        "peers": ["torch==2.13.0", "stable-baselines3>=2.3", "xcsf>=1.4", "setuptools<80"],
+        "peers": ["torch==2.13.0", "stable-baselines3>=2.3", "xcsf>=1.4", "optuna>=4", "setuptools<80"],
     },
     entry_points={
         "console_scripts": [

@@ -20,7 +20,8 @@ def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
     assert main(args) == 0
     report = json.loads(out.read_text())
     rows = {(r["n_irrelevant"], r["learner"]): r for r in report["rows"]}
-    assert set(rows) == {(0, "pv"), (0, "qlearning"), (2, "pv"), (2, "qlearning")}
+    assert set(rows) == {(k, name) for k in (0, 2) for name in ("pv", "qlearning", "pr")}
+    assert rows[(0, "pr")]["memory"]["values"] <= 23808 and len(rows[(0, "pr")]["curve_mean"]) == 20
     pv = rows[(0, "pv")]
     assert len(pv["curve_mean"]) == 20 and pv["seeds"] == 2 and pv["memory"]["values"] == 23808
     assert rows[(2, "qlearning")]["memory"]["values"] == 2 ** 14 * 64

@@ -66,7 +66,7 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert main(["bench", "--steps", "500", "--repeats", "1", "--ros-steps", "0", "--mujoco-steps", "20",
                  "--json", str(out), "--markdown", str(md)]) == 0
     results = json.loads(out.read_text())
-    assert set(results["inprocess"]) == {"pv", "qlearning", "handcoded"}
+    assert set(results["inprocess"]) == {"pv", "qlearning", "handcoded", "pr"}
     assert {"median", "min", "max", "runs"} <= set(results["inprocess"]["pv"])
     assert set(results["pv_phases_us"]) >= {"features", "action selection", "statistics update", "view management"}
     assert results["memory_values"]["PV (K=0)"] == 23808 and results["machine"]["cores"] >= 1

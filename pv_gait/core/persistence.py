@@ -23,7 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.learners import HandCodedGait, PartialViewLearner, PVConfig, QConfig, QLearner
+from pv_gait.core.learners import (
+    HandCodedGait,
+    PartialRuleLearner,
+    PartialViewLearner,
+    PRConfig,
+    PVConfig,
+    QConfig,
+    QLearner,
+)
 from pv_gait.core.learners.base import Learner
 
 FORMAT = "pv_gait-checkpoint"
@@ -65,6 +73,11 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
         width = len(np.packbits(np.zeros(learner.n_features, dtype=bool)))
         arrays = {"keys": np.frombuffer(b"".join(keys), dtype=np.uint8).reshape(len(keys), width),
                   "values": np.array([learner.table[k] for k in keys]).reshape(len(keys), learner.n_actions)}
+    elif isinstance(learner, PartialRuleLearner):
+        meta.update(kind="pr", config=asdict(learner.config), n_legs=learner.n_legs, steps=learner.steps,
+                    q_min=learner.q_min, q_max=learner.q_max, rules_generated=learner.rules_generated,
+                    rules_removed=learner.rules_removed, rng=_rng_state(learner.rng))
+        arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
         meta.update(kind="handcoded")
     else:
@@ -72,7 +85,7 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
     return meta, arrays
 
 
-def save_checkpoint(learner: Learner, path: "str | Path", extra: "dict | None" = None) -> Path:
+def save_checkpoint(learner: Learner, path: str | Path, extra: dict | None = None) -> Path:
     """Write ``learner`` to ``path`` atomically; ``extra`` (JSON-able) is stored in meta."""
     path = Path(path)
     meta, arrays = learner_state(learner)
@@ -141,6 +154,40 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
     return learner
 
 
+#: The arrays that are a partial-rule learner's whole state.
+PR_ARRAYS = ("view", "care", "val", "in_use", "q", "e", "i", "uses", "seen_step", "seen_descend", "wins", "last_win",
+             "created")
+
+
+def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
+    config = _dataclass_from(PRConfig, meta["config"])
+    n, legs = int(meta["n_features"]), int(meta["n_legs"])
+    learner = PartialRuleLearner(n, legs, _restore_rng(meta["rng"]), config)
+    _need(int(meta["n_actions"]) == learner.n_actions, "n_actions is not 2^n_legs")
+    for name in PR_ARRAYS:
+        _need(name in arrays, f"array {name!r} missing")
+        current = getattr(learner, name)
+        _need(arrays[name].shape == current.shape, f"array {name!r} has shape {arrays[name].shape}, expected {current.shape}")
+        _need(arrays[name].dtype == current.dtype, f"array {name!r} has dtype {arrays[name].dtype}, expected {current.dtype}")
+    in_use, care, val = arrays["in_use"], arrays["care"], arrays["val"]
+    _need(bool(in_use[0]) and not arrays["view"][0].any() and care[0] == 0, "the empty rule is missing")
+    _need(bool(np.all((care >= 0) & (care <= learner._all_legs) & ((val & ~care) == 0))), "commands outside the legs")
+    stats = np.stack([arrays[k] for k in ("q", "e", "i", "uses", "wins", "last_win", "created")])
+    _need(bool(np.all(np.isfinite(stats))), "statistics contain NaN or infinity")
+    i = arrays["i"]
+    _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")
+    _need(bool(np.all(arrays["e"] >= 0)), "negative error estimates")
+    for name in PR_ARRAYS:
+        getattr(learner, name)[:] = arrays[name]
+    learner._view_f[:] = learner.view
+    learner._keys = {learner._key(learner.view[s], learner.care[s], learner.val[s]): int(s) for s in np.flatnonzero(in_use)}
+    _need(len(learner._keys) == int(in_use.sum()), "duplicate rules")
+    learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])
+    learner.steps, learner.rules_generated, learner.rules_removed = (
+        int(meta["steps"]), int(meta["rules_generated"]), int(meta["rules_removed"]))
+    return learner
+
+
 def _build_q(meta: dict, arrays: dict) -> QLearner:
     config = _dataclass_from(QConfig, meta["config"])
     n, a = int(meta["n_features"]), int(meta["n_actions"])
@@ -155,7 +202,7 @@ def _build_q(meta: dict, arrays: dict) -> QLearner:
     return learner
 
 
-def load_checkpoint(path: "str | Path") -> tuple[Learner, dict]:
+def load_checkpoint(path: str | Path) -> tuple[Learner, dict]:
     """(learner, extra) from a checkpoint; CheckpointError naming the file and the problem."""
     path = Path(path)
     try:
@@ -175,6 +222,8 @@ def load_checkpoint(path: "str | Path") -> tuple[Learner, dict]:
             learner: Learner = _build_pv(meta, arrays)
         elif kind == "qlearning":
             learner = _build_q(meta, arrays)
+        elif kind == "pr":
+            learner = _build_pr(meta, arrays)
         elif kind == "handcoded":
             learner = HandCodedGait(int(meta["n_features"]), int(meta["n_actions"]))
         else:
@@ -186,7 +235,7 @@ def load_checkpoint(path: "str | Path") -> tuple[Learner, dict]:
         raise CheckpointError(f"checkpoint {path}: {exc}") from None
 
 
-def set_aside(path: "str | Path") -> Path:
+def set_aside(path: str | Path) -> Path:
     """Move a refused checkpoint out of the way (never overwrite it): ``<name>.rejected-<n>``."""
     path = Path(path)
     for n in range(1, 10000):

@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium.wrappers import TimeLimit
 
 from pv_gait.core.envs import HexapodGaitEnv
-from pv_gait.core.learners import Learner, PVConfig, QConfig, make_learner
+from pv_gait.core.learners import Learner, PRConfig, PVConfig, QConfig, make_learner
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import TaskConfig
 
@@ -56,6 +56,7 @@ def run(
     pv_config: PVConfig = PVConfig(),
     q_config: QConfig = QConfig(),
     learner: "Learner | None" = None,
+    pr_config: PRConfig = PRConfig(),
     learn: bool = True,
     on_progress: "Callable[[int, float], None] | None" = None,
     progress_every: int = 1000,
@@ -70,7 +71,8 @@ def run(
     env = make_env(task_config)
     obs, _ = env.reset(seed=seed)
     if learner is None:
-        learner = make_learner(algorithm, task_config.n_irrelevant, spawn_rngs(seed)["learner"], pv_config, q_config)
+        learner = make_learner(algorithm, task_config.n_irrelevant, spawn_rngs(seed)["learner"], pv_config, q_config,
+                               pr_config=pr_config)
     rewards = np.empty(steps)
     actions = np.empty(steps, dtype=np.int64)
     vetoes = 0

@@ -27,7 +27,7 @@ from rclpy.node import Node
 
 from hexapod_sim.model import N_ACTIONS
 from pv_gait.core.features import feature_names
-from pv_gait.core.learners import HandCodedGait, PartialViewLearner, QLearner, make_learner
+from pv_gait.core.learners import KINDS, make_learner
 from pv_gait.core.params import parameter_specs, params_from_dict
 from pv_gait.core.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.core.seeding import spawn_rngs
@@ -96,7 +96,7 @@ class LearnerNode(Node):
         """Load the checkpoint, or set it aside and refuse to start."""
         try:
             learner, extra = load_checkpoint(path)
-            kind = {PartialViewLearner: "pv", QLearner: "qlearning", HandCodedGait: "handcoded"}[type(learner)]
+            kind = KINDS[type(learner)]
             if kind != self.algorithm or learner.n_features != len(self.names):
                 raise CheckpointError(f"checkpoint {path}: holds a {kind} learner over {learner.n_features} features, "
                                       f"this node runs {self.algorithm} over {len(self.names)}")

@@ -101,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.set_defaults(func=cmd_inspect)
 
     from pv_gait.tools import bag as bag_cli
-    from pv_gait.tools import bench, bringup, compare, experiments, faults, replay, soak
+    from pv_gait.tools import bench, bringup, compare, experiments, faults, replay, soak, tuning
 
     experiments.add_parser(sub)
     bench.add_parser(sub)
@@ -111,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     bag_cli.add_parsers(sub)
     replay.add_parser(sub)
     soak.add_parser(sub)
+    tuning.add_parser(sub)
     return parser
 
 

@@ -31,7 +31,7 @@ from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
 from pv_gait.tools.report import markdown_table, software_versions
 
 #: The project's own learners (run through pv_gait.core.runner).
-OWN = ("pv", "qlearning")
+OWN = ("pv", "qlearning", "pr")
 #: Greedy evaluation: this many steps on a posture stream no learning run used.
 EVAL_STEPS = 2000
 EVAL_SEED_OFFSET = 1_000_000
@@ -61,6 +61,9 @@ class Outcome:
     seconds: float
     memory: dict[str, int]
     greedy: float
+    """Greedy evaluation reward (nan when not evaluated)."""
+    rewards: np.ndarray
+    """Online reward of every step."""
 
 
 def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
@@ -76,18 +79,31 @@ def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
     return total / steps
 
 
-def run_job(job: Job) -> Outcome:
-    """Run one job (in a worker process)."""
+def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:
+    """Run one job (in a worker process); ``evaluate_greedy=False`` skips the greedy evaluation."""
     if job.learner in OWN:
-        result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k))
+        result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k),
+                     **own_configs(job.learner, dict(job.params)))
         greedy = GreedyPolicy(result.learner)
-        score = evaluate(lambda obs: greedy.act(obs.view(bool)), job.k, job.seed)
-        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score)
+        score = evaluate(lambda obs: greedy.act(obs.view(bool)), job.k, job.seed) if evaluate_greedy else float("nan")
+        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score,
+                       result.rewards)
     from pv_gait.tools.peers import run_peer
 
     peer = run_peer(job.learner, dict(job.params), job.seed, job.k, job.steps)
-    score = evaluate(peer.policy, job.k, job.seed)
-    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score)
+    score = evaluate(peer.policy, job.k, job.seed) if evaluate_greedy else float("nan")
+    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score, peer.rewards)
+
+
+def own_configs(learner: str, params: dict[str, Any]) -> dict[str, Any]:
+    """The runner's config keyword for one of the project's learners with ``params``."""
+    if not params:
+        return {}
+    if learner == "pr":
+        from pv_gait.core.learners.partial_rules import PRConfig
+
+        return {"pr_config": PRConfig(**params)}
+    raise ValueError(f"{learner} takes no tuned parameters here")
 
 
 def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
@@ -213,7 +229,7 @@ def markdown(report: dict[str, Any]) -> str:
                   "constant predictions, the library's p_explore 0.9). `tuned` = the best of the candidates below by "
                   f"online final reward on seeds {report['tuning'][next(iter(report['tuning']))]['seeds']} "
                   "(K = 0, same budget), disjoint from the reported seeds. PV and Q-learning use the paper's "
-                  "parameters (config/paper.yaml), untuned.", ""]
+                  "parameters (config/paper.yaml), untuned; pr its PRConfig defaults (not yet tuned).", ""]
         lines += markdown_table(
             ("peer", "candidate", "online final on tuning seeds", "chosen"),
             [(peer, f"`{json.dumps(cand['params']) if cand['params'] else 'defaults'}`", f"{cand['online_final_mean']:.2f}",

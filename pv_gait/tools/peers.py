@@ -28,6 +28,8 @@ from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import TaskConfig
 
 PEERS: tuple[str, ...] = ("dqn", "ppo", "xcs")
+#: DQN's replay buffer (SB3's default of 10^6 exceeds any run here; 50,000 holds a whole run).
+DQN_BUFFER = 50_000
 
 #: Library defaults ({}) and the candidates tried by tuning, per peer. Tuning
 #: picks the best candidate on seeds disjoint from the reported ones.
@@ -98,6 +100,12 @@ def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> Pe
     torch.set_num_threads(1)  # one core per run; runs go in parallel
     log = RewardLog(make_env(TaskConfig(n_irrelevant=k)), steps)
     cls = {"dqn": DQN, "ppo": PPO}[name]
+    params = dict(params)
+    if "net_width" in params:  # two hidden layers of this width (SB3 defaults: 64 x 64)
+        width = int(params.pop("net_width"))
+        params["policy_kwargs"] = {"net_arch": [width, width]}
+    if name == "dqn":
+        params.setdefault("buffer_size", DQN_BUFFER)
     model = cls("MlpPolicy", log, seed=seed, device="cpu", verbose=0, **params)
     start = time.perf_counter()
     model.learn(total_timesteps=steps)

@@ -1,0 +1,439 @@
+"""The partial-rule learner of the sequel (Porta & Celaya 2005), as measured and completed for pv_gait.
+
+A *partial rule* w = (v, c) pairs a partial view v (features that must all be
+active) with a *partial command* c (a step/descend order for some of the legs).
+It is *active* when its view is observed and it *agrees* with a joint action
+when the action gives every leg of c the order c gives it. The empty rule (no
+feature, no leg) is always active and agrees with every action; the paper's
+partial views are the rules whose command names every leg.
+
+Names, explained once (docs/algorithm.md, section "Partial rules"):
+
+- q[w]    estimate of the discounted return of the actions w agrees with.
+- e[w]    running mean of |q[w] - target|: how wrong w's prediction is.
+- e_bar   the empty rule's e: the learner's average error.
+- i[w]    confidence index (evidence): +1 when a target falls inside w's
+          interval, down in proportion to how far outside it falls.
+- c[w]    confidence beta * i / eta, in [0, beta].
+- eps[w]  c e + (1 - c) e_bar: an unconfident rule counts as average.
+- rho     relevance 1 / (1 + eps); the *winner* for an action is the most
+          relevant active rule that claims it.
+- m[w]    learning rate max(alpha, 1 / uses): plain averaging first, then alpha.
+- gamma   discount.  beta  top confidence.  eta  evidence for full confidence.
+- theta   generation threshold in units of e_bar (winner error > theta e_bar).
+- tau     rules generated per wrong prediction.   mu  maximum number of rules.
+
+Actions are integers whose bit j is leg j's order (1: step). Nothing here
+enumerates the 2^legs actions: the action search walks the rules in relevance
+order (its cost is stated in :meth:`PartialRuleLearner._best`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.learners.base import check_action, check_features
+from pv_gait.core.learners.partial_views import confidence_table
+
+
+@dataclass(frozen=True)
+class PRConfig:
+    """Parameters of the partial-rule learner (docs/algorithm.md, section "Partial rules", gives the
+    reason and the measured effect of each choice)."""
+
+    gamma: float = 0.9
+    """Discount factor of the return that q estimates (the paper's)."""
+    beta: float = 0.99
+    """Top confidence."""
+    eta: int = 10
+    """Confidence index at which the confidence reaches beta (the seed paper's)."""
+    delta: float = 10.0
+    """Winner prediction error |q_w - target| above which rules are generated (the seed paper's)."""
+    tau: int = 3
+    """Maximum number of rules generated per wrong prediction."""
+    mu: int = 2500
+    """Maximum number of rules."""
+    protect: int = 1000
+    """Steps a generated rule is safe from eviction (time to gather evidence)."""
+    horizon: float = 5000.0
+    """Time constant (steps) of the decay of a rule's usefulness (its recent wins)."""
+    leg_rules: bool = False
+    """Also start with the empty-view rules that command a single leg (partial commands)."""
+    claim_tried: bool = True
+    """A rule claims, on a leg it leaves free, only the orders it has been updated with."""
+
+    def __post_init__(self) -> None:
+        checks = {
+            "gamma must be in [0, 1)": 0.0 <= self.gamma < 1.0,
+            "beta must be in (0, 1)": 0.0 < self.beta < 1.0,
+            "eta must be an integer >= 1": isinstance(self.eta, int) and self.eta >= 1,
+            "delta must be >= 0": self.delta >= 0.0,
+            "tau must be an integer >= 0": isinstance(self.tau, int) and self.tau >= 0,
+            "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
+            "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
+            "horizon must be > 0": self.horizon > 0,
+        }
+        failed = [msg for msg, ok in checks.items() if not ok]
+        if failed:
+            raise ValueError(f"invalid PRConfig {asdict(self)}: " + "; ".join(failed))
+
+
+def tuning_space(trial: Any) -> dict[str, Any]:
+    """The ``pv-gait tune`` search space of the partial-rule learner (an Optuna trial)."""
+    return {
+        "eta": trial.suggest_int("eta", 3, 20),
+        "delta": trial.suggest_float("delta", 2.0, 40.0, log=True),
+        "tau": trial.suggest_int("tau", 1, 5),
+        "mu": trial.suggest_categorical("mu", [1500, 2000, 2500]),
+        "protect": trial.suggest_categorical("protect", [250, 500, 1000, 2000]),
+        "horizon": trial.suggest_categorical("horizon", [1000.0, 5000.0, 20000.0]),
+    }
+
+
+def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: int) -> int | None:
+    """An action that agrees with command (care, val) and with none of ``clauses``, or None.
+
+    A clause (r, v) is a command over legs r, none of which are in ``care``;
+    the action must differ from v on at least one leg of r. Depth-first over
+    the free legs, each taking its bit in ``default`` first; a branch is cut
+    as soon as a clause has all its legs set and equals v. The default is
+    checked first, so the usual case costs one pass over the clauses.
+    """
+    bits = (val & care) | (default & ~care)
+    if all((bits & r) != v for r, v in clauses):
+        return bits
+    legs = []
+    span = care
+    for r, _ in clauses:
+        span |= r
+    leg = 1
+    while leg <= span:
+        if leg & span & ~care:
+            legs.append(leg)
+        leg <<= 1
+
+    def search(k: int, fixed: int, bits: int, open_clauses: list[tuple[int, int]]) -> int | None:
+        still = []
+        for r, v in open_clauses:
+            if r & ~fixed:
+                still.append((r, v))
+            elif (bits & r) == v:
+                return None  # a clause is fully set and matched: this branch claims nothing new
+        if not still:
+            return bits | (default & ~fixed)
+        leg = legs[k]
+        for bit in (default & leg, ~default & leg):
+            found = search(k + 1, fixed | leg, bits | bit, still)
+            if found is not None:
+                return found
+        return None
+    return search(0, care, val & care, clauses)
+
+
+class PartialRuleLearner:
+    """Reinforcement learner over partial rules (partial view, partial command), winner takes all.
+
+    Args:
+        n_features: number of binary features (24 + K for the hexapod).
+        n_legs: number of legs (actuators); actions are the integers in [0, 2^n_legs).
+        rng: source of every random draw (guesses, free legs).
+        config: algorithm parameters.
+    """
+
+    def __init__(self, n_features: int, n_legs: int, rng: np.random.Generator, config: PRConfig = PRConfig()) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator")
+        if n_features < 1 or not 1 <= n_legs <= 62:
+            raise ValueError("n_features must be positive and n_legs in [1, 62]")
+        n_initial = 1 + (2 * n_legs if config.leg_rules else 0)
+        if config.mu < n_initial + n_features:
+            raise ValueError(f"mu = {config.mu} cannot hold the initial rules and one situation's; "
+                             f"use mu >= {n_initial + n_features}")
+        self.n_features, self.n_legs, self.rng, self.config = n_features, n_legs, rng, config
+        self.n_actions = 1 << n_legs
+        self._all_legs = self.n_actions - 1
+        self._c_table = confidence_table(config.beta, config.eta)
+        mu = config.mu
+        self.view = np.zeros((mu, n_features), dtype=bool)
+        self._view_f = np.zeros((mu, n_features), dtype=np.float32)
+        self.care = np.zeros(mu, dtype=np.int64)  # legs the command names (bit j: leg j)
+        self.val = np.zeros(mu, dtype=np.int64)  # their orders (bit j set: step)
+        self.in_use = np.zeros(mu, dtype=bool)
+        self.q, self.e, self.i, self.uses = (np.zeros(mu) for _ in range(4))
+        self.seen_step = np.zeros(mu, dtype=np.int64)  # legs updated with a step order
+        self.seen_descend = np.zeros(mu, dtype=np.int64)  # legs updated with a descend order
+        self.wins = np.zeros(mu)  # usefulness: decayed count of wins on executed actions
+        self.last_win = np.zeros(mu)
+        self.created = np.zeros(mu)
+        self._keys: dict[tuple[bytes, int, int], int] = {}
+        self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
+        self.steps = 0
+        self.rules_generated = 0
+        self.rules_removed = 0
+        # (Initialize) the empty rule in slot 0: it never learns and stands for "nothing known"
+        # (q = 0, c = 0), the value of an unconfident view in the seed paper.
+        no_view = np.zeros(n_features, dtype=bool)
+        self._add(no_view, 0, 0)
+        if config.leg_rules:
+            for leg in range(n_legs):
+                for order in (0, 1):
+                    self._add(no_view, 1 << leg, order << leg)
+        self._n_initial = n_initial
+        self.rules_generated = 0
+
+    # -- bookkeeping -------------------------------------------------------
+    @property
+    def n_rules(self) -> int:
+        """Number of rules in use, the empty rule included."""
+        return int(self.in_use.sum())
+
+    @property
+    def values_stored(self) -> int:
+        """Nine learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, wins,
+        last win, creation step): 9 * mu. As in the paper's accounting for views, the rules'
+        features and commands are not counted."""
+        return 9 * self.config.mu
+
+    def rule(self, slot: int) -> tuple[tuple[int, ...], dict[int, bool]]:
+        """(feature indices, {leg: steps?}) of the rule in ``slot``."""
+        care, val = int(self.care[slot]), int(self.val[slot])
+        legs = {j: bool(val >> j & 1) for j in range(self.n_legs) if care >> j & 1}
+        return tuple(int(k) for k in np.flatnonzero(self.view[slot])), legs
+
+    @staticmethod
+    def _key(view: np.ndarray, care: int, val: int) -> tuple[bytes, int, int]:
+        return np.packbits(view).tobytes(), int(care), int(val)
+
+    def _add(self, view: np.ndarray, care: int, val: int) -> int | None:
+        """Put rule (view, command) in a free slot; None if it exists or no slot is free."""
+        key = self._key(view, care, val)
+        if key in self._keys:
+            return None
+        free = np.flatnonzero(~self.in_use)
+        if free.size == 0 and not self._evict():
+            return None
+        slot = int(np.flatnonzero(~self.in_use)[0])
+        self.view[slot], self._view_f[slot] = view, view
+        self.care[slot], self.val[slot] = care, val
+        self.in_use[slot] = True
+        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = 0.0
+        self.seen_step[slot] = self.seen_descend[slot] = 0
+        self.last_win[slot] = self.created[slot] = self.steps
+        self._keys[key] = slot
+        self.rules_generated += 1
+        return slot
+
+    def _evict(self) -> bool:
+        """Remove the least useful rule past its protection (never an initial one); False if none can go."""
+        slots = np.flatnonzero(self.in_use)
+        slots = slots[(slots >= self._n_initial) & (self.steps - self.created[slots] >= self.config.protect)]
+        if slots.size == 0:
+            return False
+        useful = self.wins[slots] * np.exp(-(self.steps - self.last_win[slots]) / self.config.horizon)
+        slot = int(slots[np.argmin(useful)])
+        del self._keys[self._key(self.view[slot], self.care[slot], self.val[slot])]
+        self.in_use[slot] = False
+        self.view[slot], self._view_f[slot] = False, 0.0
+        self.rules_removed += 1
+        return True
+
+    # -- the rules of a situation ----------------------------------------------
+    def active(self, features: np.ndarray) -> np.ndarray:
+        """Slots of the active rules: those whose view's features are all present."""
+        missing = self._view_f @ (~features).astype(np.float32)
+        return np.flatnonzero(self.in_use & (missing == 0))
+
+    def confidence(self, slots: np.ndarray) -> np.ndarray:
+        """c = min(beta, f(i)) of the rules in ``slots`` (the seed paper's function)."""
+        return self._c_table[self.i[slots].astype(np.int64)]
+
+    def claims(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(care, val) of the actions each rule claims: its command, plus, with ``claim_tried``,
+        the one order it was updated with on each leg it leaves free. The empty rule claims all."""
+        care, val = self.care[slots], self.val[slots]
+        if self.config.claim_tried:
+            free = ~care & self._all_legs
+            only_step = free & self.seen_step[slots] & ~self.seen_descend[slots]
+            only_descend = free & self.seen_descend[slots] & ~self.seen_step[slots]
+            tried = slots != 0
+            care = np.where(tried, care | only_step | only_descend, 0)
+            val = np.where(tried, val | only_step, 0)
+        return care, val
+
+    def ranking(self, features: np.ndarray) -> np.ndarray:
+        """Active rules in relevance order down to the empty rule (those after it claim nothing).
+
+        Relevance is the seed paper's rho * c = c / (1 + e); ties go to the rule with more
+        evidence, then to the older slot, so that among unconfident rules the empty one wins.
+        """
+        slots = self.active(features)
+        score = self.confidence(slots) / (1.0 + self.e[slots])
+        ranked = slots[np.lexsort((slots, -self.i[slots], -score))]
+        return ranked[: int(np.flatnonzero(ranked == 0)[0]) + 1]
+
+    def _undominated(self, care: np.ndarray, val: np.ndarray) -> np.ndarray:
+        """Mask of the ranked rules whose claim no single more relevant rule's claim contains.
+
+        A rule that names every leg claims one action: it wins it exactly when it is not
+        dominated (a single action is in a union of cubes only if it is in one of them).
+        Cost: O(rules * partial rules), vectorised; rules naming every leg are compared by value.
+        """
+        n = care.size
+        keep = np.ones(n, dtype=bool)
+        full = care == self._all_legs
+        # Among full claims, the first (most relevant) of each action.
+        idx = np.flatnonzero(full)
+        _, first = np.unique(val[idx], return_index=True)
+        dup = np.ones(idx.size, dtype=bool)
+        dup[first] = False
+        keep[idx[dup]] = False
+        partial = np.flatnonzero(~full)
+        if partial.size:
+            # covers[p, k]: partial rule p's claim contains rule k's claim.
+            cp, vp = care[partial][:, None], val[partial][:, None]
+            covers = ((cp & ~care[None, :]) == 0) & (((vp ^ val[None, :]) & cp) == 0)
+            earlier = partial[:, None] < np.arange(n)[None, :]
+            keep &= ~(covers & earlier).any(axis=0)
+        return keep
+
+    def _best(self, ranked: np.ndarray, values: np.ndarray) -> tuple[int, int]:
+        """(action, winner slot) maximising the winner's value; ``values[k]`` is ranked[k]'s.
+
+        Only rules no single more relevant rule dominates can win. Among them, in
+        decreasing value, the first that wins an action gives it: a rule naming
+        every leg wins its action; a partial one is checked by :func:`find_action`
+        against the more relevant claims it overlaps. Cost: O(rules * partial
+        rules) for the dominance test, plus one clause pass per partial candidate
+        tried; the depth-first fallback is bounded by 2^(legs the candidate leaves free).
+        """
+        care, val = self.claims(ranked)
+        keep = np.flatnonzero(self._undominated(care, val))
+        order = keep[np.argsort(-values[keep], kind="stable")]
+        care_l, val_l = care.tolist(), val.tolist()
+        default = int(self.rng.integers(self.n_actions))  # orders of the legs no rule fixes
+        for k in order.tolist():
+            ck, vk = care_l[k], val_l[k]
+            if ck == self._all_legs:
+                return vk, int(ranked[k])
+            clauses = [(care_l[j] & ~ck, val_l[j] & ~ck) for j in keep.tolist()
+                       if j < k and not (val_l[j] ^ vk) & care_l[j] & ck]
+            action = find_action(ck, vk, clauses, default)
+            if action is not None:
+                return action, int(ranked[k])
+        raise AssertionError("the empty rule always wins an action")
+
+    def _claim_sizes(self, ranked: np.ndarray) -> np.ndarray:
+        """How many actions each ranked rule claims: 2^(legs it leaves free); for the empty rule
+        (last), the actions no other ranked rule claims, bounded below by 2^legs minus their claims."""
+        care, _ = self.claims(ranked)
+        free = self.n_legs - np.bitwise_count(care)
+        sizes = np.exp2(free)
+        sizes[-1] = max(1.0, self.n_actions - sizes[:-1].sum())
+        return sizes
+
+    # -- acting --------------------------------------------------------------
+    def act(self, features: np.ndarray) -> int:
+        """The action whose winner's guess is highest.
+
+        The guess of a rule is the seed paper's guess of one action,
+        c (q + U(-2e, 2e)) + (1 - c) U(q_min, q_max), taken as the largest over
+        the n actions the rule claims (the maximum of n uniform draws is
+        u^(1/n)): with one draw per action, as in the seed paper, untried
+        actions, which only the empty rule claims, are tried in proportion to
+        their number.
+        """
+        ranked = self.ranking(check_features(features, self.n_features))
+        u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(ranked))
+        c = self.confidence(ranked)
+        noise = self.q_min + u[1] * (self.q_max - self.q_min) if self.q_min <= self.q_max else 0.0
+        guess = c * (self.q[ranked] + 2.0 * self.e[ranked] * (2.0 * u[0] - 1.0)) + (1.0 - c) * noise
+        return self._best(ranked, guess)[0]
+
+    def greedy(self, features: np.ndarray) -> int:
+        """The action whose winner predicts the highest q (no draw): the deployable policy."""
+        ranked = self.ranking(check_features(features, self.n_features))
+        return self._best(ranked, self.q[ranked])[0]
+
+    def winner(self, features: np.ndarray, action: int) -> int:
+        """Slot of the winner rule for ``action``: the most relevant active rule that claims it."""
+        ranked = self.ranking(check_features(features, self.n_features))
+        care, val = self.claims(ranked)
+        return int(ranked[np.flatnonzero((action ^ val) & care == 0)[0]])
+
+    def value(self, features: np.ndarray) -> float:
+        """max over actions of the winner's q."""
+        ranked = self.ranking(check_features(features, self.n_features))
+        return float(self.q[self._best(ranked, self.q[ranked])[1]])
+
+    # -- learning ------------------------------------------------------------
+    def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray,
+              next_action: int | None = None) -> None:
+        """Update the rules that agree with the executed action, then generate where the winner erred.
+
+        With ``next_action`` the target bootstraps on that action's winner
+        (learning from a recording) instead of the best action's.
+        """
+        features = check_features(features, self.n_features)
+        next_features = check_features(next_features, self.n_features)
+        a = check_action(action, self.n_actions)
+        if not math.isfinite(reward):
+            raise ValueError(f"reward must be finite, got {reward!r}")
+        cfg = self.config
+        w = self.winner(features, a)
+        if next_action is None:
+            bootstrap = self.value(next_features)
+        else:
+            bootstrap = float(self.q[self.winner(next_features, check_action(next_action, self.n_actions))])
+        target = float(reward) + cfg.gamma * bootstrap
+        self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
+        error = abs(self.q[w] - target)
+        self.steps += 1
+        self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / cfg.horizon) + 1.0
+        self.last_win[w] = self.steps
+
+        # (Rules of the executed command) every active feature gets its rule for command a.
+        for f in np.flatnonzero(features).tolist():
+            view = np.zeros(self.n_features, dtype=bool)
+            view[f] = True
+            self._add(view, self._all_legs, a)
+        active = self.active(features)
+        agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
+        q_old, c_old = self.q[agree].copy(), self.confidence(agree)
+        self._update(agree, a, target)
+        if error > cfg.delta and cfg.tau:
+            self._generate(w, agree, q_old, c_old, target, error)
+
+    def _update(self, rules: np.ndarray, a: int, target: float) -> None:
+        """The seed paper's statistics update (Algorithm 3) on ``rules``: rate 1 - c; the
+        confidence index moves +1 when the target falls in [q - 2e, q + 2e], else -1."""
+        q, e, i = self.q[rules], self.e[rules], self.i[rules]
+        c = self.confidence(rules)
+        e = c * e + (1.0 - c) * np.abs(q - target)
+        q = c * q + (1.0 - c) * target
+        inside = np.abs(target - q) <= 2.0 * e
+        i = np.where(inside, np.where(c < self.config.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
+        self.q[rules], self.e[rules], self.i[rules] = q, e, i
+        self.uses[rules] += 1.0
+        self.seen_step[rules] |= a
+        self.seen_descend[rules] |= ~a & self._all_legs
+
+    def _generate(self, w: int, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float,
+                  error: float) -> None:
+        """Join pairs of agreeing rules, best-ranked first (the seed paper's order: by
+        c |q - target| + (1 - c)(q_max - q_min) before the update), views and commands united;
+        both agree with the executed action, so the union is consistent."""
+        spread = self.q_max - self.q_min
+        rank = agree[np.argsort(c_old * np.abs(q_old - target) + (1.0 - c_old) * spread, kind="stable")]
+        created = 0
+        for hi in range(1, rank.size):
+            for lo in range(hi):
+                if created == self.config.tau:
+                    return
+                r1, r2 = int(rank[lo]), int(rank[hi])
+                if self._add(self.view[r1] | self.view[r2], int(self.care[r1] | self.care[r2]),
+                             int(self.val[r1] | self.val[r2])) is not None:
+                    created += 1

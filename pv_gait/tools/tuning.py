@@ -1,0 +1,169 @@
+"""``pv-gait tune``: the same hyper-parameter search for every learner (Optuna TPE).
+
+Each learner gets the same budget: ``--trials`` configurations, each run on
+the tuning seeds 100.. (disjoint from the reported seeds 0..19) for
+``--steps`` environment steps at K = 0; the objective is the online average
+reward over the last 10% of the run, averaged over the tuning seeds (the
+paper's metric, exploration included). The first trial of every learner is a
+configuration a user would write by hand (``BASELINES``), so the search can
+only improve on it. The ranges are argued in docs/compare.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pv_gait.core.arms import FINAL_FRACTION
+
+#: Tuning seeds start here; reported seeds are 0..n-1.
+TUNE_SEED_BASE = 100
+LEARNERS: tuple[str, ...] = ("pr", "dqn", "ppo", "xcs")
+
+#: The hand-written starting point of each search (enqueued as trial 0).
+BASELINES: dict[str, dict[str, Any]] = {
+    # The issue's "ordinary settings for a 64-action task".
+    "dqn": {"learning_rate": 1e-3, "gamma": 0.9, "train_freq": 1, "target_update_interval": 500,
+            "exploration_fraction": 0.2, "exploration_final_eps": 0.05, "net_width": 256, "learning_starts": 1000,
+            "batch_size": 32},
+    "ppo": {"learning_rate": 3e-4, "gamma": 0.9, "n_steps": 512, "batch_size": 64, "n_epochs": 10,
+            "gae_lambda": 0.95, "ent_coef": 0.01, "clip_range": 0.2, "net_width": 64},
+    "xcs": {"p_explore": 0.1, "gamma": 0.9, "e0": 5.0, "beta": 0.1, "pop_size": 2000},
+    "pr": {},
+}
+
+
+def suggest(trial: Any, learner: str) -> dict[str, Any]:
+    """One configuration of ``learner`` drawn from its search space."""
+    if learner == "dqn":
+        return {
+            "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+            "gamma": trial.suggest_categorical("gamma", [0.9, 0.95, 0.99]),
+            "train_freq": trial.suggest_categorical("train_freq", [1, 4]),
+            "target_update_interval": trial.suggest_categorical("target_update_interval", [250, 500, 1000, 2000]),
+            "exploration_fraction": trial.suggest_float("exploration_fraction", 0.05, 0.4),
+            "exploration_final_eps": trial.suggest_float("exploration_final_eps", 0.005, 0.1, log=True),
+            "net_width": trial.suggest_categorical("net_width", [64, 128, 256]),
+            "learning_starts": trial.suggest_categorical("learning_starts", [500, 1000, 2000]),
+            "batch_size": trial.suggest_categorical("batch_size", [32, 64, 128]),
+        }
+    if learner == "ppo":
+        return {
+            "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+            "gamma": trial.suggest_categorical("gamma", [0.9, 0.95, 0.99]),
+            "n_steps": trial.suggest_categorical("n_steps", [128, 256, 512, 1024, 2048]),
+            "batch_size": trial.suggest_categorical("batch_size", [32, 64, 128]),
+            "n_epochs": trial.suggest_categorical("n_epochs", [4, 10]),
+            "gae_lambda": trial.suggest_float("gae_lambda", 0.8, 0.99),
+            "ent_coef": trial.suggest_float("ent_coef", 1e-4, 0.05, log=True),
+            "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
+            "net_width": trial.suggest_categorical("net_width", [64, 128, 256]),
+        }
+    if learner == "xcs":
+        return {
+            "p_explore": trial.suggest_float("p_explore", 0.02, 0.5, log=True),
+            "gamma": trial.suggest_categorical("gamma", [0.9, 0.95]),
+            "e0": trial.suggest_float("e0", 0.5, 20.0, log=True),
+            "beta": trial.suggest_float("beta", 0.05, 0.3),
+            "pop_size": trial.suggest_categorical("pop_size", [500, 1000, 2000, 4000]),
+        }
+    if learner == "pr":
+        from pv_gait.core.learners.partial_rules import tuning_space
+
+        return tuning_space(trial)
+    raise ValueError(f"unknown learner {learner!r}; choose from {', '.join(LEARNERS)}")
+
+
+def objective_runs(learner: str, params: dict[str, Any], seeds: list[int], steps: int) -> list[float]:
+    """Online final average of ``learner`` with ``params`` on each of ``seeds``."""
+    from pv_gait.tools.compare import Job, run_job
+
+    tail = max(1, int(steps * FINAL_FRACTION))
+    finals = []
+    for seed in seeds:
+        outcome = run_job(Job(learner, "tuning", tuple(sorted(params.items())), seed, 0, steps), evaluate_greedy=False)
+        finals.append(float(outcome.rewards[-tail:].mean()))
+    return finals
+
+
+def tune_learner(learner: str, trials: int, seeds: list[int], steps: int, sampler_seed: int = 0,
+                 progress: bool = True, on_trial: Callable[[list[dict[str, Any]]], None] | None = None) -> dict[str, Any]:
+    """Run the search for one learner; the report of every trial and the best parameters.
+    ``on_trial(tried)`` is called after each trial (to save a long search as it goes)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=min(8, trials))
+    study = optuna.create_study(direction="maximize", sampler=sampler)
+    if BASELINES[learner]:
+        study.enqueue_trial(BASELINES[learner])
+    tried = []
+    started = time.perf_counter()
+
+    def objective(trial: Any) -> float:
+        params = suggest(trial, learner)
+        finals = objective_runs(learner, params, seeds, steps)
+        score = float(np.mean(finals))
+        tried.append({"trial": trial.number, "params": params, "finals": [round(f, 3) for f in finals],
+                      "online_final_mean": round(score, 3)})
+        if progress:
+            print(f"[tune {learner}] trial {trial.number}: {score:.2f} {params}", flush=True)
+        if on_trial is not None:
+            on_trial(tried)
+        return score
+
+    study.optimize(objective, n_trials=trials)
+    best = max(tried, key=lambda t: t["online_final_mean"])
+    return {"tried": tried, "chosen": best["params"], "best_online_final_mean": best["online_final_mean"],
+            "seeds": seeds, "steps": steps, "n_irrelevant": 0, "trials": trials,
+            "seconds": round(time.perf_counter() - started, 1)}
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """``pv-gait tune``."""
+    learners = [x for x in args.learners.split(",") if x]
+    unknown = set(learners) - set(LEARNERS)
+    if unknown or not learners:
+        raise ValueError(f"unknown learners {sorted(unknown)}; choose from {', '.join(LEARNERS)}")
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise ValueError("pv-gait tune needs optuna: pip install '.[peers]'") from None
+    out = Path(args.json)
+    report = json.loads(out.read_text()) if out.exists() else {}
+    if not isinstance(report, dict):
+        raise ValueError(f"{out} does not hold a tuning report (a JSON object)")
+    seeds = [TUNE_SEED_BASE + s for s in range(args.seeds)]
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def save_partial(learner: str, tried: list[dict[str, Any]]) -> None:
+        report[learner] = {"tried": tried, "complete": False, "seeds": seeds, "steps": args.steps}
+        out.write_text(json.dumps(report, indent=1) + "\n")
+
+    for learner in learners:
+        report[learner] = tune_learner(learner, args.trials, seeds, args.steps, progress=not args.quiet,
+                                       on_trial=lambda tried, name=learner: save_partial(name, tried))
+        report[learner]["complete"] = True
+        out.write_text(json.dumps(report, indent=1) + "\n")  # after every trial and learner: nothing lost
+        print(f"{learner}: best {report[learner]['best_online_final_mean']:.2f} with {report[learner]['chosen']}")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``tune`` on the pv-gait command line."""
+    from pv_gait.tools.args import int_at_least, positive_int
+
+    p = sub.add_parser("tune", help="the same Optuna search for pr, DQN, PPO and XCS on the tuning seeds")
+    p.add_argument("--learners", default=",".join(LEARNERS), help=f"comma separated (default {','.join(LEARNERS)})")
+    p.add_argument("--trials", type=int_at_least(1, "an integer >= 1"), default=20, help="configurations per learner (default 20)")
+    p.add_argument("--seeds", type=positive_int, default=2, help=f"tuning seeds from {TUNE_SEED_BASE} (default 2)")
+    p.add_argument("--steps", type=int_at_least(1000, "an integer >= 1000"), default=20000, help="steps per run (default 20000)")
+    p.add_argument("--json", default="docs/results/compare/tuning.json", help="report, updated per learner")
+    p.add_argument("--quiet", action="store_true", help="no line per trial")
+    p.set_defaults(func=cmd_tune)

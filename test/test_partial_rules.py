@@ -1,0 +1,163 @@
+"""The partial-rule learner (`pr`): its search, statistics, generation, determinism and checkpoints;
+and the pinned run of the paper's `pv`, which `pr` must not move."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pv_gait.core.learners import make_learner
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, find_action
+from pv_gait.core.persistence import load_checkpoint, save_checkpoint
+from pv_gait.core.runner import run
+from pv_gait.core.seeding import spawn_rngs
+
+L1, L2, R1 = 1 << 0, 1 << 1, 1 << 3
+
+
+def test_find_action_avoids_the_more_relevant_claims() -> None:
+    # Candidate "L1 steps"; a more relevant rule claims "L1 steps and R1 steps" (clause on R1).
+    action = find_action(L1, L1, [(R1, R1)], default=R1 | L2)
+    assert action is not None and action & L1 and not action & R1 and action & L2  # L2 kept from the default
+    # A more relevant rule claiming every action with R1 stepping or R1 descending covers it all.
+    assert find_action(L1, L1, [(R1, R1), (R1, 0)], default=0) is None
+    # Clauses already met by the default cost nothing.
+    assert find_action(0, 0, [(L1 | L2, L1 | L2)], default=L1) == L1
+
+
+def test_find_action_searches_past_a_bad_default() -> None:
+    clauses = [(L1, 0), (L2, L2)]  # L1 must step, L2 must descend
+    assert find_action(0, 0, clauses, default=L2) == L1
+
+
+def trained(steps: int = 1500, seed: int = 3, **config: object) -> PartialRuleLearner:
+    learner = PartialRuleLearner(24, 6, spawn_rngs(seed)["learner"], PRConfig(**config))  # type: ignore[arg-type]
+    run("pr", seed, steps, learner=learner)
+    return learner
+
+
+@pytest.fixture(scope="module")
+def learner() -> PartialRuleLearner:
+    return trained(leg_rules=True)
+
+
+def situations(n: int, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        air, adv = rng.random(6) < 0.3, rng.random(6) < 0.5
+        out.append(np.concatenate([air, ~air, adv | air, ~(adv | air)]))
+    return out
+
+
+def test_search_finds_the_best_winner_value(learner: PartialRuleLearner) -> None:
+    """The rule-ordered search equals brute force over the 64 actions (here only, as a check)."""
+    for features in situations(60):
+        brute = max(learner.q[learner.winner(features, a)] for a in range(64))
+        assert learner.value(features) == pytest.approx(brute)
+        action = learner.greedy(features)
+        assert learner.q[learner.winner(features, action)] == pytest.approx(brute)
+
+
+def test_act_returns_an_action_its_winner_claims(learner: PartialRuleLearner) -> None:
+    for features in situations(30, seed=1):
+        action = learner.act(features)
+        w = learner.winner(features, action)
+        care, val = learner.claims(np.array([w]))
+        assert (action ^ int(val[0])) & int(care[0]) == 0
+
+
+def test_statistics_follow_the_seed_papers_update() -> None:
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, eta=10))
+    features = np.array([True, False])
+    learner.learn(features, 1, 10.0, np.array([False, True]))  # next situation: nothing known, value 0
+    slot = learner._keys[learner._key(np.array([True, False]), 1, 1)]
+    assert (learner.q[slot], learner.e[slot], learner.i[slot]) == (10.0, 10.0, 1.0)  # c = 0: rate 1
+    learner.learn(features, 1, 12.0, np.array([False, True]))
+    c = learner._c_table[1]
+    e = c * 10.0 + (1 - c) * 2.0
+    q = c * 10.0 + (1 - c) * 12.0
+    assert learner.q[slot] == pytest.approx(q) and learner.e[slot] == pytest.approx(e)
+    assert learner.i[slot] == 2.0  # |12 - q| <= 2e: inside
+    assert learner.q[0] == 0.0 and learner.uses[0] == 0  # the empty rule never learns
+
+
+def test_generation_unites_views_and_commands() -> None:
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=3, leg_rules=True))
+    features = np.array([True, True, False])
+    learner.learn(features, 0b01, 5.0, features)  # rules (f0, 01), (f1, 01), leg rules agree
+    learner.learn(features, 0b01, 30.0, features)  # winner wrong by > delta: pairs joined
+    rules = [learner.rule(s) for s in np.flatnonzero(learner.in_use)]
+    assert ((0, 1), {0: True, 1: False}) in rules  # views f0 + f1 with the full command
+    assert learner.rules_generated >= 3
+
+
+def test_rules_are_never_duplicate_or_inconsistent() -> None:
+    learner = trained(3000, seed=5, leg_rules=True, mu=300, protect=100)
+    slots = np.flatnonzero(learner.in_use)
+    keys = {learner._key(learner.view[s], learner.care[s], learner.val[s]) for s in slots}
+    assert len(keys) == slots.size == learner.n_rules <= 300
+    assert np.all((learner.val[slots] & ~learner.care[slots]) == 0)
+    assert learner.rules_removed > 0  # eviction ran under this small mu
+
+
+def test_eviction_spares_the_initial_and_the_protected_rules() -> None:
+    learner = trained(2000, seed=6, leg_rules=True, mu=200, protect=300)
+    assert learner.in_use[: 1 + 12].all()  # the empty rule and the leg rules
+    recent = learner.created[learner.in_use] > learner.steps - 300
+    assert recent.any()
+
+
+def test_same_seed_same_run() -> None:
+    a = run("pr", 7, 800).rewards
+    b = run("pr", 7, 800).rewards
+    c = run("pr", 8, 800).rewards
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_checkpoint_round_trip_is_exact(tmp_path) -> None:
+    learner = trained(1200, seed=9, leg_rules=True)
+    path = save_checkpoint(learner, tmp_path / "pr.npz")
+    loaded, _ = load_checkpoint(path)
+    assert isinstance(loaded, PartialRuleLearner) and loaded.config == learner.config
+    first = run("pr", 11, 300, learner=learner).rewards
+    second = run("pr", 11, 300, learner=loaded).rewards
+    assert np.array_equal(first, second)
+    for name in ("q", "e", "i", "care", "val", "in_use"):
+        assert np.array_equal(getattr(learner, name), getattr(loaded, name))
+
+
+def test_a_damaged_checkpoint_is_refused(tmp_path) -> None:
+    from pv_gait.core.persistence import CheckpointError, learner_state
+
+    learner = trained(300, seed=2)
+    meta, arrays = learner_state(learner)
+    arrays["q"] = arrays["q"].copy()
+    arrays["q"][1] = np.nan
+    import io
+    import json
+
+    buffer = io.BytesIO()
+    meta["extra"] = {}
+    np.savez(buffer, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+    (tmp_path / "bad.npz").write_bytes(buffer.getvalue())
+    with pytest.raises(CheckpointError, match="NaN"):
+        load_checkpoint(tmp_path / "bad.npz")
+
+
+def test_make_learner_builds_pr_with_irrelevant_features() -> None:
+    learner = make_learner("pr", 6, np.random.default_rng(0))
+    assert isinstance(learner, PartialRuleLearner) and learner.n_features == 30 and learner.n_actions == 64
+    assert learner.values_stored <= 23_808
+
+
+def test_invalid_configuration_is_refused() -> None:
+    with pytest.raises(ValueError, match="eta"):
+        PRConfig(eta=0)
+    with pytest.raises(ValueError, match="mu"):
+        PartialRuleLearner(24, 6, np.random.default_rng(0), PRConfig(mu=10))
+
+
+def test_pv_pinned_run_is_unchanged() -> None:
+    """The paper's algorithm is the reproduction: its fixed-seed run must not move."""
+    assert float(run("pv", 0, 2000).rewards.sum()) == -38999.05014405634
