@@ -8,7 +8,6 @@ import pytest
 
 from pv_gait.core.learners import make_learner
 from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, find_action
-from pv_gait.core.persistence import load_checkpoint, save_checkpoint
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
 
@@ -113,36 +112,6 @@ def test_same_seed_same_run() -> None:
     b = run("pr", 7, 800).rewards
     c = run("pr", 8, 800).rewards
     assert np.array_equal(a, b) and not np.array_equal(a, c)
-
-
-def test_checkpoint_round_trip_is_exact(tmp_path) -> None:
-    learner = trained(1200, seed=9, leg_rules=True)
-    path = save_checkpoint(learner, tmp_path / "pr.npz")
-    loaded, _ = load_checkpoint(path)
-    assert isinstance(loaded, PartialRuleLearner) and loaded.config == learner.config
-    first = run("pr", 11, 300, learner=learner).rewards
-    second = run("pr", 11, 300, learner=loaded).rewards
-    assert np.array_equal(first, second)
-    for name in ("q", "e", "i", "care", "val", "in_use"):
-        assert np.array_equal(getattr(learner, name), getattr(loaded, name))
-
-
-def test_a_damaged_checkpoint_is_refused(tmp_path) -> None:
-    from pv_gait.core.persistence import CheckpointError, learner_state
-
-    learner = trained(300, seed=2)
-    meta, arrays = learner_state(learner)
-    arrays["q"] = arrays["q"].copy()
-    arrays["q"][1] = np.nan
-    import io
-    import json
-
-    buffer = io.BytesIO()
-    meta["extra"] = {}
-    np.savez(buffer, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
-    (tmp_path / "bad.npz").write_bytes(buffer.getvalue())
-    with pytest.raises(CheckpointError, match="NaN"):
-        load_checkpoint(tmp_path / "bad.npz")
 
 
 def test_make_learner_builds_pr_with_irrelevant_features() -> None:

@@ -20,7 +20,7 @@ def continue_run(learner, seed: int, steps: int) -> np.ndarray:
     return run("pv", seed, steps, learner=learner).rewards
 
 
-@pytest.mark.parametrize("algorithm", ["pv", "qlearning", "handcoded"])
+@pytest.mark.parametrize("algorithm", ["pv", "qlearning", "handcoded", "pr"])
 def test_a_loaded_checkpoint_continues_exactly_like_the_original(tmp_path, algorithm):
     trained = run(algorithm, 1, 3000).learner
     path = save_checkpoint(trained, tmp_path / "ckpt.npz", extra={"step": 3000})
@@ -35,6 +35,24 @@ def test_pv_checkpoint_restores_views_statistics_and_counters(tmp_path):
     assert np.array_equal(loaded.masks, pv.masks) and np.array_equal(loaded.stats, pv.stats)
     assert (loaded.steps, loaded.n_views, loaded.q_min, loaded.q_max) == (pv.steps, pv.n_views, pv.q_min, pv.q_max)
     assert loaded.rng.bit_generator.state == pv.rng.bit_generator.state
+
+
+def test_pr_checkpoint_restores_rules_statistics_and_counters(tmp_path):
+    pr = run("pr", 9, 1200).learner
+    loaded, _ = load_checkpoint(save_checkpoint(pr, tmp_path / "pr.npz"))
+    assert loaded.config == pr.config and loaded.rng.bit_generator.state == pr.rng.bit_generator.state
+    for name in ("view", "care", "val", "in_use", "q", "e", "i", "uses", "seen_step", "seen_descend", "wins"):
+        assert np.array_equal(getattr(loaded, name), getattr(pr, name)), name
+    assert (loaded.steps, loaded.rules_generated, loaded.q_min, loaded.q_max) == (
+        pr.steps, pr.rules_generated, pr.q_min, pr.q_max)
+    with np.load(tmp_path / "pr.npz") as d:
+        arrays = {k: d[k] for k in d.files}
+    for name, change, message in [("q", np.nan, "NaN"), ("i", 99.0, "confidence indices"), ("care", 64, "commands")]:
+        damaged = arrays[name].copy()
+        damaged[1] = change
+        np.savez(tmp_path / "bad.npz", **dict(arrays, **{name: damaged}))
+        with pytest.raises(CheckpointError, match=message):
+            load_checkpoint(tmp_path / "bad.npz")
 
 
 def test_save_is_atomic_and_never_leaves_a_partial_file(tmp_path):

@@ -74,9 +74,14 @@ def suggest(trial: Any, learner: str) -> dict[str, Any]:
             "pop_size": trial.suggest_categorical("pop_size", [500, 1000, 2000, 4000]),
         }
     if learner == "pr":
-        from pv_gait.core.learners.partial_rules import tuning_space
-
-        return tuning_space(trial)
+        return {
+            "eta": trial.suggest_int("eta", 3, 20),
+            "delta": trial.suggest_float("delta", 2.0, 40.0, log=True),
+            "tau": trial.suggest_int("tau", 1, 5),
+            "mu": trial.suggest_categorical("mu", [1500, 2000, 2500]),
+            "protect": trial.suggest_categorical("protect", [250, 500, 1000, 2000]),
+            "horizon": trial.suggest_categorical("horizon", [1000.0, 5000.0, 20000.0]),
+        }
     raise ValueError(f"unknown learner {learner!r}; choose from {', '.join(LEARNERS)}")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -30,6 +31,13 @@ class Learner(Protocol):
     def values_stored(self) -> int:
         """Values the learner stores, with the paper's accounting."""
         ...
+
+
+def check_config(config: object, checks: dict[str, bool]) -> None:
+    """ValueError naming ``config`` (a dataclass) and every message in ``checks`` whose condition is False."""
+    failed = [msg for msg, ok in checks.items() if not ok]
+    if failed:
+        raise ValueError(f"invalid {type(config).__name__} {asdict(config)}: " + "; ".join(failed))  # type: ignore[arg-type]
 
 
 def check_features(features: np.ndarray, n_features: int) -> np.ndarray:

@@ -31,12 +31,11 @@ order (its cost is stated in :meth:`PartialRuleLearner._best`).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from pv_gait.core.learners.base import check_action, check_features
+from pv_gait.core.learners.base import check_config, check_action, check_features
 from pv_gait.core.learners.partial_views import confidence_table
 
 
@@ -67,7 +66,7 @@ class PRConfig:
     """A rule claims, on a leg it leaves free, only the orders it has been updated with."""
 
     def __post_init__(self) -> None:
-        checks = {
+        check_config(self, {
             "gamma must be in [0, 1)": 0.0 <= self.gamma < 1.0,
             "beta must be in (0, 1)": 0.0 < self.beta < 1.0,
             "eta must be an integer >= 1": isinstance(self.eta, int) and self.eta >= 1,
@@ -76,22 +75,7 @@ class PRConfig:
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
             "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
             "horizon must be > 0": self.horizon > 0,
-        }
-        failed = [msg for msg, ok in checks.items() if not ok]
-        if failed:
-            raise ValueError(f"invalid PRConfig {asdict(self)}: " + "; ".join(failed))
-
-
-def tuning_space(trial: Any) -> dict[str, Any]:
-    """The ``pv-gait tune`` search space of the partial-rule learner (an Optuna trial)."""
-    return {
-        "eta": trial.suggest_int("eta", 3, 20),
-        "delta": trial.suggest_float("delta", 2.0, 40.0, log=True),
-        "tau": trial.suggest_int("tau", 1, 5),
-        "mu": trial.suggest_categorical("mu", [1500, 2000, 2500]),
-        "protect": trial.suggest_categorical("protect", [250, 500, 1000, 2000]),
-        "horizon": trial.suggest_categorical("horizon", [1000.0, 5000.0, 20000.0]),
-    }
+        })
 
 
 def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: int) -> int | None:
@@ -106,15 +90,10 @@ def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: in
     bits = (val & care) | (default & ~care)
     if all((bits & r) != v for r, v in clauses):
         return bits
-    legs = []
     span = care
     for r, _ in clauses:
         span |= r
-    leg = 1
-    while leg <= span:
-        if leg & span & ~care:
-            legs.append(leg)
-        leg <<= 1
+    legs = [1 << j for j in range(span.bit_length()) if (span & ~care) >> j & 1]  # the free legs clauses name
 
     def search(k: int, fixed: int, bits: int, open_clauses: list[tuple[int, int]]) -> int | None:
         still = []
@@ -213,10 +192,9 @@ class PartialRuleLearner:
         key = self._key(view, care, val)
         if key in self._keys:
             return None
-        free = np.flatnonzero(~self.in_use)
-        if free.size == 0 and not self._evict():
+        if self.in_use.all() and not self._evict():
             return None
-        slot = int(np.flatnonzero(~self.in_use)[0])
+        slot = int(np.argmin(self.in_use))  # the first free slot
         self.view[slot], self._view_f[slot] = view, view
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
@@ -300,8 +278,9 @@ class PartialRuleLearner:
             keep &= ~(covers & earlier).any(axis=0)
         return keep
 
-    def _best(self, ranked: np.ndarray, values: np.ndarray) -> tuple[int, int]:
-        """(action, winner slot) maximising the winner's value; ``values[k]`` is ranked[k]'s.
+    def _best(self, ranked: np.ndarray, values: np.ndarray, claims: tuple[np.ndarray, np.ndarray]) -> tuple[int, int]:
+        """(action, winner slot) maximising the winner's value; ``values[k]`` is ranked[k]'s and
+        ``claims`` their :meth:`claims`.
 
         Only rules no single more relevant rule dominates can win. Among them, in
         decreasing value, the first that wins an action gives it: a rule naming
@@ -310,7 +289,7 @@ class PartialRuleLearner:
         rules) for the dominance test, plus one clause pass per partial candidate
         tried; the depth-first fallback is bounded by 2^(legs the candidate leaves free).
         """
-        care, val = self.claims(ranked)
+        care, val = claims
         keep = np.flatnonzero(self._undominated(care, val))
         order = keep[np.argsort(-values[keep], kind="stable")]
         care_l, val_l = care.tolist(), val.tolist()
@@ -326,10 +305,10 @@ class PartialRuleLearner:
                 return action, int(ranked[k])
         raise AssertionError("the empty rule always wins an action")
 
-    def _claim_sizes(self, ranked: np.ndarray) -> np.ndarray:
-        """How many actions each ranked rule claims: 2^(legs it leaves free); for the empty rule
+    def _claim_sizes(self, care: np.ndarray) -> np.ndarray:
+        """How many actions each ranked rule claims (``care``: the legs of their claims): 2^(legs it
+        leaves free); for the empty rule
         (last), the actions no other ranked rule claims, bounded below by 2^legs minus their claims."""
-        care, _ = self.claims(ranked)
         free = self.n_legs - np.bitwise_count(care)
         sizes = np.exp2(free)
         sizes[-1] = max(1.0, self.n_actions - sizes[:-1].sum())
@@ -347,16 +326,17 @@ class PartialRuleLearner:
         their number.
         """
         ranked = self.ranking(check_features(features, self.n_features))
-        u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(ranked))
+        claims = self.claims(ranked)
+        u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
         c = self.confidence(ranked)
         noise = self.q_min + u[1] * (self.q_max - self.q_min) if self.q_min <= self.q_max else 0.0
         guess = c * (self.q[ranked] + 2.0 * self.e[ranked] * (2.0 * u[0] - 1.0)) + (1.0 - c) * noise
-        return self._best(ranked, guess)[0]
+        return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray) -> int:
         """The action whose winner predicts the highest q (no draw): the deployable policy."""
         ranked = self.ranking(check_features(features, self.n_features))
-        return self._best(ranked, self.q[ranked])[0]
+        return self._best(ranked, self.q[ranked], self.claims(ranked))[0]
 
     def winner(self, features: np.ndarray, action: int) -> int:
         """Slot of the winner rule for ``action``: the most relevant active rule that claims it."""
@@ -367,7 +347,7 @@ class PartialRuleLearner:
     def value(self, features: np.ndarray) -> float:
         """max over actions of the winner's q."""
         ranked = self.ranking(check_features(features, self.n_features))
-        return float(self.q[self._best(ranked, self.q[ranked])[1]])
+        return float(self.q[self._best(ranked, self.q[ranked], self.claims(ranked))[1]])
 
     # -- learning ------------------------------------------------------------
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray,

@@ -24,11 +24,11 @@ docs/algorithm.md; the comments marked "choice" point at them.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from pv_gait.core.learners.base import argmax_random_tie, check_action, check_features
+from pv_gait.core.learners.base import check_config, argmax_random_tie, check_action, check_features
 
 # Fields of PartialViewLearner.stats[v, a].
 _Q, _E, _I, _C, _LO, _HI = range(6)
@@ -56,7 +56,7 @@ class PVConfig:
     """If False, only the order-1 views are used (the paper's Figure 6 ablation)."""
 
     def __post_init__(self) -> None:
-        checks = {
+        check_config(self, {
             "gamma must be in [0, 1)": 0.0 <= self.gamma < 1.0,
             "beta must be in (0, 1)": 0.0 < self.beta < 1.0,
             "eta must be an integer >= 1": isinstance(self.eta, int) and self.eta >= 1,
@@ -64,10 +64,7 @@ class PVConfig:
             "tau must be an integer >= 1": isinstance(self.tau, int) and self.tau >= 1,
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
             "lam must be in [0, 1]": 0.0 <= self.lam <= 1.0,
-        }
-        failed = [msg for msg, ok in checks.items() if not ok]
-        if failed:
-            raise ValueError(f"invalid PVConfig {asdict(self)}: " + "; ".join(failed))
+        })
 
 
 def confidence_table(beta: float, eta: int) -> np.ndarray:
