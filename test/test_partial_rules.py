@@ -29,6 +29,26 @@ def test_find_action_searches_past_a_bad_default() -> None:
     assert find_action(0, 0, clauses, default=L2) == L1
 
 
+def test_find_action_agrees_with_brute_force_on_random_claims() -> None:
+    """Found exactly when some action of the command escapes every clause, and then a valid one."""
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        legs = int(rng.integers(1, 7))
+        care = int(rng.integers(0, 1 << legs)) & int(rng.integers(0, 1 << legs))
+        val = int(rng.integers(0, 1 << legs)) & care
+        clauses = []
+        points = rng.random() < 0.5  # every clause naming every free leg: points, as full commands give
+        for _ in range(int(rng.integers(0, 1 << legs))):
+            r = ((1 << legs) - 1 if points else int(rng.integers(1, 1 << legs))) & ~care
+            if r:
+                clauses.append((r, int(rng.integers(0, 1 << legs)) & r))
+        ok = [x for x in range(1 << legs) if (x & care) == val and all((x & r) != v for r, v in clauses)]
+        found = find_action(care, val, clauses, default=int(rng.integers(0, 1 << legs)))
+        assert (found is None) == (not ok)
+        if found is not None:
+            assert found in ok
+
+
 def trained(steps: int = 1500, seed: int = 3, **config: object) -> PartialRuleLearner:
     learner = PartialRuleLearner(24, 6, spawn_rngs(seed)["learner"], PRConfig(**config))  # type: ignore[arg-type]
     run("pr", seed, steps, learner=learner)

@@ -82,19 +82,63 @@ def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: in
     """An action that agrees with command (care, val) and with none of ``clauses``, or None.
 
     A clause (r, v) is a command over legs r, none of which are in ``care``;
-    the action must differ from v on at least one leg of r. Depth-first over
-    the free legs, each taking its bit in ``default`` first; a branch is cut
-    as soon as a clause has all its legs set and equals v. The default is
-    checked first, so the usual case costs one pass over the clauses.
+    the action must differ from v on at least one leg of r. Legs no clause
+    names take their bit in ``default``, which is tried first as a whole.
+    Otherwise, over the f free legs the clauses name, a clause covers
+    2^(f - |r|) of the 2^f candidate actions; while the covered counts sum to
+    less than 2^f, some action is uncovered; fixing a leg to its default
+    value, or to the other one when the default's half sums to its size or
+    more, keeps that true (the two halves' sums add up to the whole's, so one
+    of them is below half): f steps of one pass over the clauses, no backtracking.
+    Only when the sum reaches 2^f does a depth-first search decide.
     """
     bits = (val & care) | (default & ~care)
     if all((bits & r) != v for r, v in clauses):
         return bits
-    span = care
+    span = 0
     for r, _ in clauses:
         span |= r
-    legs = [1 << j for j in range(span.bit_length()) if (span & ~care) >> j & 1]  # the free legs clauses name
+    legs = [1 << j for j in range(span.bit_length()) if span >> j & 1]
+    fixed, bits = care, val & care
+    open_clauses = clauses
+    free = len(legs)
+    if sum(2.0 ** (free - r.bit_count()) for r, _ in clauses) < 2.0 ** free:
+        for leg in legs:
+            free -= 1
+            halves = [0.0, 0.0]
+            for r, v in open_clauses:
+                if r & leg:
+                    halves[1 if v & leg else 0] += 2.0 ** (free - (r & ~leg).bit_count())
+                else:
+                    halves[0] += 2.0 ** (free - r.bit_count())
+                    halves[1] += 2.0 ** (free - r.bit_count())
+            side = 1 if default & leg else 0
+            if halves[side] >= 2.0 ** free:  # the default's half may be covered: take the other
+                side = 1 - side
+            bits |= leg if side else 0
+            fixed |= leg
+            open_clauses = [(r & ~leg, v & ~leg) for r, v in open_clauses if not (r & leg) or bool(v & leg) == bool(side)]
+        return bits | (default & ~fixed)
+    if all(r == span for r, _ in clauses):
+        # Every clause is one point of the 2^f: among any n + 1 distinct candidates one is free.
+        points = {v for _, v in clauses}
+        if len(points) >= 2 ** free:
+            return None
+        base = (val & care) | (default & ~care & ~span)
+        for k in range(len(points) + 1):
+            x = (default ^ _spread(k, legs)) & span
+            if x not in points:
+                return base | x
+    return _search(legs, care, val & care, clauses, default)
 
+
+def _spread(k: int, legs: list[int]) -> int:
+    """The bits of k placed on ``legs`` (bit j of k on legs[j])."""
+    return sum(leg for j, leg in enumerate(legs) if k >> j & 1)
+
+def _search(legs: list[int], fixed: int, bits: int, clauses: list[tuple[int, int]], default: int) -> int | None:
+    """Depth-first over ``legs`` (default bit first); a branch is cut as soon as a clause has all
+    its legs set and equals its orders."""
     def search(k: int, fixed: int, bits: int, open_clauses: list[tuple[int, int]]) -> int | None:
         still = []
         for r, v in open_clauses:
@@ -110,7 +154,7 @@ def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: in
             if found is not None:
                 return found
         return None
-    return search(0, care, val & care, clauses)
+    return search(0, fixed, bits, clauses)
 
 
 class PartialRuleLearner:
@@ -149,6 +193,8 @@ class PartialRuleLearner:
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
         self._keys: dict[tuple[bytes, int, int], int] = {}
+        self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
+        self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
         self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
         self.steps = 0
         self.rules_generated = 0
@@ -202,6 +248,7 @@ class PartialRuleLearner:
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
         self._keys[key] = slot
+        self._version += 1
         self.rules_generated += 1
         return slot
 
@@ -216,6 +263,7 @@ class PartialRuleLearner:
         del self._keys[self._key(self.view[slot], self.care[slot], self.val[slot])]
         self.in_use[slot] = False
         self.view[slot], self._view_f[slot] = False, 0.0
+        self._version += 1
         self.rules_removed += 1
         return True
 
@@ -248,10 +296,22 @@ class PartialRuleLearner:
         Relevance is the seed paper's rho * c = c / (1 + e); ties go to the rule with more
         evidence, then to the older slot, so that among unconfident rules the empty one wins.
         """
+        return self._situation(check_features(features, self.n_features))[0]
+
+    def _situation(self, features: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """(ranking, its claims) of a situation; kept until a rule changes, because acting on a
+        situation and learning from it next rank the same rules."""
+        key = features.tobytes()
+        version, cached_key, cached = self._cache
+        if version == self._version and cached_key == key:
+            return cached
         slots = self.active(features)
         score = self.confidence(slots) / (1.0 + self.e[slots])
         ranked = slots[np.lexsort((slots, -self.i[slots], -score))]
-        return ranked[: int(np.flatnonzero(ranked == 0)[0]) + 1]
+        ranked = ranked[: int(np.flatnonzero(ranked == 0)[0]) + 1]
+        out = (ranked, self.claims(ranked))
+        self._cache = (self._version, key, out)
+        return out
 
     def _undominated(self, care: np.ndarray, val: np.ndarray) -> np.ndarray:
         """Mask of the ranked rules whose claim no single more relevant rule's claim contains.
@@ -325,8 +385,7 @@ class PartialRuleLearner:
         actions, which only the empty rule claims, are tried in proportion to
         their number.
         """
-        ranked = self.ranking(check_features(features, self.n_features))
-        claims = self.claims(ranked)
+        ranked, claims = self._situation(check_features(features, self.n_features))
         u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
         c = self.confidence(ranked)
         noise = self.q_min + u[1] * (self.q_max - self.q_min) if self.q_min <= self.q_max else 0.0
@@ -335,19 +394,18 @@ class PartialRuleLearner:
 
     def greedy(self, features: np.ndarray) -> int:
         """The action whose winner predicts the highest q (no draw): the deployable policy."""
-        ranked = self.ranking(check_features(features, self.n_features))
-        return self._best(ranked, self.q[ranked], self.claims(ranked))[0]
+        ranked, claims = self._situation(check_features(features, self.n_features))
+        return self._best(ranked, self.q[ranked], claims)[0]
 
     def winner(self, features: np.ndarray, action: int) -> int:
         """Slot of the winner rule for ``action``: the most relevant active rule that claims it."""
-        ranked = self.ranking(check_features(features, self.n_features))
-        care, val = self.claims(ranked)
+        ranked, (care, val) = self._situation(check_features(features, self.n_features))
         return int(ranked[np.flatnonzero((action ^ val) & care == 0)[0]])
 
     def value(self, features: np.ndarray) -> float:
         """max over actions of the winner's q."""
-        ranked = self.ranking(check_features(features, self.n_features))
-        return float(self.q[self._best(ranked, self.q[ranked], self.claims(ranked))[1]])
+        ranked, claims = self._situation(check_features(features, self.n_features))
+        return float(self.q[self._best(ranked, self.q[ranked], claims)[1]])
 
     # -- learning ------------------------------------------------------------
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray,
@@ -398,6 +456,7 @@ class PartialRuleLearner:
         i = np.where(inside, np.where(c < self.config.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
         self.q[rules], self.e[rules], self.i[rules] = q, e, i
         self.uses[rules] += 1.0
+        self._version += 1
         self.seen_step[rules] |= a
         self.seen_descend[rules] |= ~a & self._all_legs
 
