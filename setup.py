@@ -35,7 +35,9 @@ setup(
         # rosbags and mcap-ros2-support: independent readers check the recorded bags;
         # import-linter: the layering contracts of .importlinter (test/test_layout.py).
         "test": ["pytest>=7", "hypothesis>=6", "colcon-common-extensions>=0.3", "rosbags>=0.10",
-                 "mcap-ros2-support>=0.5", "import-linter>=2.1"],
+                 "mcap-ros2-support>=0.5", "import-linter>=2.1",
+                 # `pv-gait tune` of the learners that need no torch (pr) is tested in CI.
+                 "optuna>=4"],
         # The learners people would pick instead, for `pv-gait compare` only.
         # torch is pinned to the CPU build on disk; setuptools stays below 80
         # because torch pulls in the newest one and colcon-core requires <80.

@@ -18,13 +18,16 @@ def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):
     assert (tmp_path / "fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["experiments"]) == {"fig4", "fig5", "fig6"}
-    assert set(summary["experiments"]["fig4"]) == {"pv", "qlearning", "handcoded", "qlearning_10x"}
+    assert set(summary["experiments"]["fig4"]) == {"pv", "pr", "qlearning", "handcoded", "qlearning_10x"}
+    assert set(summary["experiments"]["fig6"]) == {"pv", "pv_order1", "pr", "pr_no_generation"}
     for arms in summary["experiments"].values():
         for s in arms.values():
-            assert {"final_mean", "final_ci95", "steps_to_90pct", "values_stored", "seeds"} <= set(s)
+            assert {"final_mean", "final_ci95", "steps_to_90pct", "tripod_seeds", "values_stored", "seeds"} <= set(s)
+            assert 0 <= s["tripod_seeds"] <= s["seeds"]
             assert s["seeds"] == 2
     assert summary["experiments"]["fig4"]["qlearning_10x"]["steps"] == 10000
     assert summary["experiments"]["fig4"]["handcoded"]["final_mean"] > 20  # the rule walks at once
+    assert summary["experiments"]["fig4"]["handcoded"]["tripod_seeds"] == 2  # ... a tripod, from any posture
     assert summary["experiments"]["fig6"]["pv"] == summary["experiments"]["fig4"]["pv"]  # same arm, run once
     assert summary["memory"][0]["pv_values"] == 23808 and summary["versions"]["numpy"]
     rows = list(csv.DictReader((tmp_path / "curves.csv").open()))

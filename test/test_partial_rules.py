@@ -150,3 +150,18 @@ def test_invalid_configuration_is_refused() -> None:
 def test_pv_pinned_run_is_unchanged() -> None:
     """The paper's algorithm is the reproduction: its fixed-seed run must not move."""
     assert float(run("pv", 0, 2000).rewards.sum()) == -38999.05014405634
+
+
+def test_inspect_shows_the_rules_that_decide_the_tripod_cycle(tmp_path, capsys) -> None:
+    from pv_gait.core.inspection import describe_rules
+    from pv_gait.core.persistence import save_checkpoint
+    from pv_gait.tools.cli import main
+
+    learner = trained(3000, seed=103)
+    lines = describe_rules(learner, top=3)
+    assert len(lines) == 4 + 3 and all("decided by" in line for line in lines[:4])
+    assert lines[0].startswith("tripod A behind, on the ground: ") and lines[3].startswith("tripod B in the air: ")
+    path = save_checkpoint(learner, tmp_path / "pr.npz", extra={"learned": 3000})
+    assert main(["inspect", str(path), "--top", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "PartialRuleLearner" in out and f"{learner.n_rules} rules" in out and out.count("decided by") == 4

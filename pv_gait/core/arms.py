@@ -7,10 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pv_gait.core.learners import PVConfig, QConfig
+from pv_gait.core.gait import is_tripod_gait
+from pv_gait.core.learners import PRConfig, PVConfig, QConfig
 from pv_gait.core.runner import run
 from pv_gait.core.stats import first_crossing
-from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
+from pv_gait.core.task import FALL_REWARD, OPTIMAL_AVERAGE, TaskConfig
 
 #: Rewards are kept as means over bins of this many steps.
 BIN = 100
@@ -47,6 +48,7 @@ class Arm:
     task: TaskConfig = field(default_factory=TaskConfig)
     pv: PVConfig = field(default_factory=PVConfig)
     q: QConfig = field(default_factory=QConfig)
+    pr: PRConfig = field(default_factory=PRConfig)
     steps_factor: int = 1
     """Run length as a multiple of the experiment's horizon."""
 
@@ -63,11 +65,16 @@ class ArmRun:
     values_stored: int
     seconds: float
     steps: int
+    tripod: bool = False
+    """Whether the final tenth walks a tripod (>= 80% of its executed stepping commands)."""
 
 
 def run_arm(job: tuple[Arm, int, int]) -> ArmRun:
     """Run ``arm`` on ``seed`` for ``steps`` (times its steps_factor): one job of a process pool."""
     arm, seed, steps = job
     steps *= arm.steps_factor
-    result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q)
-    return ArmRun("", arm.label, seed, bin_rewards(result.rewards), result.vetoes, result.values_stored, result.seconds, steps)
+    result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q, pr_config=arm.pr)
+    tail = slice(steps - int(steps * FINAL_FRACTION), steps)
+    tripod = is_tripod_gait(result.actions[tail], result.rewards[tail] == FALL_REWARD)
+    return ArmRun("", arm.label, seed, bin_rewards(result.rewards), result.vetoes, result.values_stored, result.seconds,
+                  steps, bool(tripod))

@@ -1,4 +1,4 @@
-"""What a partial-view learner has learned, in words.
+"""What a partial-view or partial-rule learner has learned, in words.
 
 The paper's goal is to learn "to what stimuli it is worth reacting with a
 given action". For each generated view this lists the actions it *wins*:
@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexapod_sim.model import describe_action
+from hexapod_sim.model import LEGS, describe_action
 from pv_gait.core.features import N_LEG_FEATURES
 from pv_gait.core.features import feature_names as default_feature_names  # noqa: I001
+from pv_gait.core.learners.partial_rules import PartialRuleLearner
 from pv_gait.core.learners.partial_views import PartialViewLearner
 
 
@@ -61,3 +62,54 @@ def view_wins(learner: PartialViewLearner, names: "tuple[str, ...] | None" = Non
 def describe_views(learner: PartialViewLearner, names: "tuple[str, ...] | None" = None, top: int = 20) -> list[str]:
     """The ``top`` most relevant lines of :func:`view_wins`, as text."""
     return [str(w) for w in view_wins(learner, names)[:top]]
+
+
+def _gait_situations() -> list[tuple[str, np.ndarray]]:
+    """The four situations of the tripod gait's cycle (docs/model.md), as feature vectors over the 24 leg features."""
+    out = []
+    tripods = {"A": (0, 2, 4), "B": (1, 3, 5)}  # LEGS order: L1 L2 L3 R1 R2 R3; A = L1, L3, R2
+    for name, legs in tripods.items():
+        other = tripods["B" if name == "A" else "A"]
+        for air in (False, True):
+            in_air = np.zeros(6, dtype=bool)
+            advanced = np.zeros(6, dtype=bool)
+            advanced[list(other)] = True  # the other tripod has just landed ahead (or stands ahead)
+            if air:  # this tripod has just stepped: in the air at +X, the other one pushed back
+                in_air[list(legs)] = True
+                advanced[:] = False
+                advanced[list(legs)] = True
+            what = f"tripod {name} {'in the air' if air else 'behind, on the ground'}"
+            out.append((what, np.concatenate([in_air, ~in_air, advanced, ~advanced])))
+    return out
+
+
+def describe_rules(learner: PartialRuleLearner, names: "tuple[str, ...] | None" = None, top: int = 10) -> list[str]:
+    """For a partial-rule learner: in each situation of the tripod cycle, the greedy command and the
+    rule that decides it; then the ``top`` most relevant confident rules with more than one feature."""
+    names = names or default_feature_names(learner.n_features - N_LEG_FEATURES)
+    if len(names) != learner.n_features:
+        raise ValueError(f"{len(names)} feature names for a learner with {learner.n_features} features")
+
+    def text(slot: int) -> str:
+        view, legs = learner.rule(slot)
+        if len(legs) == len(LEGS):
+            command = describe_action(int(learner.val[slot]))
+        else:
+            command = ", ".join(f"{LEGS[j]} {'steps' if up else 'descends'}" for j, up in legs.items()) or "any command"
+        c = float(learner.confidence(np.array([slot]))[0])
+        return (f"{' & '.join(names[k] for k in view) or '(empty rule)'} => {command}: "
+                f"q {learner.q[slot]:.1f} +- {learner.e[slot]:.1f} (c = {c:.2f})")
+
+    lines = []
+    for what, legs_features in _gait_situations():
+        features = np.zeros(learner.n_features, dtype=bool)
+        features[:N_LEG_FEATURES] = legs_features
+        action = learner.greedy(features)
+        lines.append(f"{what}: {describe_action(action)}, decided by {text(learner.winner(features, action))}")
+    slots = np.flatnonzero(learner.in_use)
+    slots = slots[learner.view[slots].sum(axis=1) > 1]
+    c = learner.confidence(slots)
+    slots = slots[c >= 0.5]
+    score = learner.confidence(slots) / (1.0 + learner.e[slots])
+    lines += [text(int(s)) for s in slots[np.argsort(-score, kind="stable")][:top]]
+    return lines

@@ -58,14 +58,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
             print(f"most relevant learned views (of {result.learner.n_views - result.learner.n_features} generated):")
             for line in views:
                 print("  " + line)
+    elif params.algorithm == "pr":
+        from pv_gait.core.inspection import describe_rules
+
+        print("rules that decide the tripod cycle, then the most relevant ones:")
+        for line in describe_rules(result.learner, top=args.views):
+            print("  " + line)
     return 0
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    """What a checkpoint holds: for PV, the learned views and the actions they win, in words."""
+    """What a checkpoint holds: for PV, the learned views and the actions they win; for PR, the rules
+    that decide the tripod cycle and the most relevant ones, in words."""
     from pv_gait.core.features import feature_names
-    from pv_gait.core.inspection import describe_views
-    from pv_gait.core.learners import PartialViewLearner, QLearner
+    from pv_gait.core.inspection import describe_rules, describe_views
+    from pv_gait.core.learners import PartialRuleLearner, PartialViewLearner, QLearner
     from pv_gait.core.persistence import load_checkpoint
 
     learner, extra = load_checkpoint(args.checkpoint)
@@ -76,6 +83,10 @@ def cmd_inspect(args: argparse.Namespace) -> int:
               f"{learner.views_generated} generated and {learner.views_removed} removed in all)")
         for line in describe_views(learner, feature_names(learner.n_features - N_LEG_FEATURES), top=args.top):
             print("  " + line)
+    elif isinstance(learner, PartialRuleLearner):
+        print(f"{learner.n_rules} rules ({learner.rules_generated} created and {learner.rules_removed} removed in all)")
+        for line in describe_rules(learner, feature_names(learner.n_features - N_LEG_FEATURES), top=args.top):
+            print("  " + line)
     elif isinstance(learner, QLearner):
         print(f"{len(learner.table)} situations seen of {learner.n_situations:,}")
     return 0
@@ -83,12 +94,14 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pv-gait``."""
+    from pv_gait.core.learners import ALGORITHMS as algorithms
+
     parser = argparse.ArgumentParser(prog="pv-gait", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="learn to walk in process and print what happened")
     demo.add_argument("--steps", type=positive_int, default=20000, help="control steps (default 20000)")
-    demo.add_argument("--algorithm", choices=("pv", "qlearning", "handcoded"), help="learner (default: from params)")
+    demo.add_argument("--algorithm", choices=algorithms, help="learner (default: from params)")
     demo.add_argument("--seed", type=nonnegative_int, help="seed (default: from params)")
     demo.add_argument("--params-file", help="ROS 2 parameter file (default: config/paper.yaml)")
     demo.add_argument("--views", type=nonnegative_int, default=8, help="learned views to print (default 8)")

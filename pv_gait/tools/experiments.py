@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.arms import BIN, CROSSING_WINDOW, FINAL_FRACTION, Arm, ArmRun, final_means, run_arm, steps_to_90pct
-from pv_gait.core.learners import PVConfig, make_learner
+from pv_gait.core.learners import PRConfig, PVConfig, make_learner
 from pv_gait.core.stats import mean_ci95
 from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
 from pv_gait.tools.report import markdown_table, software_versions
@@ -31,12 +31,14 @@ def experiment_arms(name: str) -> list[Arm]:
     arms = {
         "fig4": [
             Arm("pv", "pv"),
+            Arm("pr", "pr"),
             Arm("qlearning", "qlearning"),
             Arm("handcoded", "handcoded"),
             Arm("qlearning_10x", "qlearning", steps_factor=10),
         ],
-        "fig5": [Arm("pv", "pv", task=k6), Arm("qlearning", "qlearning", task=k6)],
-        "fig6": [Arm("pv", "pv"), Arm("pv_order1", "pv", pv=PVConfig(generate_views=False))],
+        "fig5": [Arm("pv", "pv", task=k6), Arm("pr", "pr", task=k6), Arm("qlearning", "qlearning", task=k6)],
+        "fig6": [Arm("pv", "pv"), Arm("pv_order1", "pv", pv=PVConfig(generate_views=False)),
+                 Arm("pr", "pr"), Arm("pr_no_generation", "pr", pr=PRConfig(tau=0))],
     }
     if name not in arms:
         raise ValueError(f"unknown experiment {name!r}; choose from {sorted(arms)} or memory/all")
@@ -67,6 +69,7 @@ def summarise(runs: list[ArmRun], horizon: int) -> dict[str, dict[str, Any]]:
             "final_mean": round(float(mean), 3),
             "final_ci95": None if np.isnan(half) else round(float(half), 3),
             "steps_to_90pct": steps_to_90pct(curves),
+            "tripod_seeds": sum(r.tripod for r in group),
             "values_stored": group[0].values_stored,
             "vetoes_per_1000_steps": round(1000 * float(np.mean([r.vetoes / r.steps for r in group])), 2),
             "steps_per_second": round(float(np.median([r.steps / r.seconds for r in group]))),
@@ -153,9 +156,11 @@ def _markdown(summary: dict[str, Any]) -> str:
     for name, arms in summary["experiments"].items():
         lines += [f"## {name}", ""]
         lines += markdown_table(
-            ("algorithm", "steps", "final_mean", "final_ci95", "steps_to_90pct", "values_stored", "vetoes/1000", "steps/s"),
-            [(label, s["steps"], f"{s['final_mean']:.2f}", s["final_ci95"], s["steps_to_90pct"], f"{s['values_stored']:,}",
-              s["vetoes_per_1000_steps"], f"{s['steps_per_second']:,}") for label, s in arms.items()], "lrrrrrrr")
+            ("algorithm", "steps", "final_mean", "final_ci95", "steps_to_90pct", "tripod seeds", "values_stored",
+             "vetoes/1000", "steps/s"),
+            [(label, s["steps"], f"{s['final_mean']:.2f}", s["final_ci95"], s["steps_to_90pct"],
+              f"{s['tripod_seeds']}/{s['seeds']}", f"{s['values_stored']:,}", s["vetoes_per_1000_steps"],
+              f"{s['steps_per_second']:,}") for label, s in arms.items()], "lrrrrrrrr")
         lines.append("")
     if summary.get("memory"):
         lines += ["## memory", ""]
@@ -176,16 +181,18 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
     figures = [n for n in names if n != "memory"]
     wanted = [(name, arm, seed) for name in figures for arm in experiment_arms(name) for seed in range(seeds)]
     # Identical arms in several figures (PV with defaults is in 4 and 6) run once.
-    unique = list(dict.fromkeys((arm.algorithm, arm.task, arm.pv, arm.q, arm.steps_factor, seed) for _, arm, seed in wanted))
+    unique = list(dict.fromkeys((arm.algorithm, arm.task, arm.pv, arm.q, arm.pr, arm.steps_factor, seed)
+                                for _, arm, seed in wanted))
     # Longest first, so the pool is not left waiting for one long run at the end.
-    unique.sort(key=lambda k: -k[4])
+    unique.sort(key=lambda k: -k[5])
     done: dict[tuple, ArmRun] = {}
     started = time.perf_counter()
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(run_arm, (Arm("", *key[:5]), key[5], steps)): key for key in unique}
+        futures = {pool.submit(run_arm, (Arm("", *key[:6]), key[6], steps)): key for key in unique}
         for future in tqdm(as_completed(futures), total=len(futures), unit="run", disable=not progress):
             done[futures[future]] = future.result()
-    runs = [replace(done[(arm.algorithm, arm.task, arm.pv, arm.q, arm.steps_factor, seed)], experiment=name, label=arm.label)
+    runs = [replace(done[(arm.algorithm, arm.task, arm.pv, arm.q, arm.pr, arm.steps_factor, seed)], experiment=name,
+                    label=arm.label)
             for name, arm, seed in wanted]
     window = max(BIN, (steps // 50) // BIN * BIN)
     summary: dict[str, Any] = {"seeds": seeds, "steps": steps, "experiments": {}, "memory": None,
@@ -199,6 +206,7 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
         summary["parameters"][name] = {arm.label: {"algorithm": arm.algorithm, "task": asdict(arm.task),
                                                    **({"pv": asdict(arm.pv)} if arm.algorithm == "pv" else {}),
                                                    **({"q": asdict(arm.q)} if arm.algorithm == "qlearning" else {}),
+                                                   **({"pr": asdict(arm.pr)} if arm.algorithm == "pr" else {}),
                                                    "steps": steps * arm.steps_factor}
                                        for arm in experiment_arms(name)}
         plot_experiment(name, mine, steps, out / f"{name}.png", window)

@@ -35,7 +35,8 @@ BASELINES: dict[str, dict[str, Any]] = {
     "ppo": {"learning_rate": 3e-4, "gamma": 0.9, "n_steps": 512, "batch_size": 64, "n_epochs": 10,
             "gae_lambda": 0.95, "ent_coef": 0.01, "clip_range": 0.2, "net_width": 64},
     "xcs": {"p_explore": 0.1, "gamma": 0.9, "e0": 5.0, "beta": 0.1, "pop_size": 2000},
-    "pr": {},
+    # PRConfig's defaults (docs/algorithm.md, "Choices made on the tuning seeds").
+    "pr": {"eta": 10, "delta": 30.0, "tau": 1, "mu": 2500, "protect": 1000, "horizon": 5000.0},
 }
 
 
@@ -141,7 +142,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     except ImportError:
         raise ValueError("pv-gait tune needs optuna: pip install '.[peers]'") from None
     out = Path(args.json)
-    report = json.loads(out.read_text()) if out.exists() else {}
+    try:
+        report = json.loads(out.read_text()) if out.exists() else {}
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{out} is not JSON ({exc}); give another --json or remove it") from None
     if not isinstance(report, dict):
         raise ValueError(f"{out} does not hold a tuning report (a JSON object)")
     seeds = [TUNE_SEED_BASE + s for s in range(args.seeds)]

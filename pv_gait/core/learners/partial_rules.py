@@ -50,10 +50,11 @@ class PRConfig:
     """Top confidence."""
     eta: int = 10
     """Confidence index at which the confidence reaches beta (the seed paper's)."""
-    delta: float = 10.0
-    """Winner prediction error |q_w - target| above which rules are generated (the seed paper's)."""
-    tau: int = 3
-    """Maximum number of rules generated per wrong prediction."""
+    delta: float = 30.0
+    """Winner prediction error |q_w - target| above which rules are generated (the seed paper's 10
+    generated a rule at most steps and evicted them untested: docs/algorithm.md)."""
+    tau: int = 1
+    """Maximum number of rules generated per wrong prediction (the seed paper's 3: see delta)."""
     mu: int = 2500
     """Maximum number of rules."""
     protect: int = 1000
