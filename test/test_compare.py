@@ -51,3 +51,26 @@ def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer):
 def test_run_peer_rejects_unknown_names():
     with pytest.raises(ValueError, match="unknown peer"):
         run_peer("sarsa", {}, 0, 0, 10)
+
+
+def test_compare_runs_the_settings_of_a_tuning_report(tmp_path):
+    tuning = tmp_path / "tuning.json"
+    tuning.write_text(json.dumps({"pr": {"chosen": {"delta": 5.0, "tau": 2}, "tried": [], "seeds": [100]},
+                                  "ppo": {"tried": [], "complete": False}}))
+    out = tmp_path / "c.json"
+    args = ["compare", "--seeds", "2", "--steps", "1000", "--k", "0", "--peers", "", "--own", "pr", "--tuning",
+            str(tuning), "--jobs", "1", "--quiet", "--json", str(out), "--markdown", str(tmp_path / "c.md"),
+            "--plots", str(tmp_path / "plots")]
+    assert main(args) == 0
+    rows = {(r["learner"], r["setting"]): r for r in json.loads(out.read_text())["rows"]}
+    assert set(rows) == {("pr", "paper"), ("pr", "tuned")}
+    assert rows[("pr", "tuned")]["params"] == {"delta": 5.0, "tau": 2} and rows[("pr", "paper")]["params"] == {}
+    assert rows[("pr", "tuned")]["curve_mean"] != rows[("pr", "paper")]["curve_mean"]
+
+
+def test_compare_refuses_unknown_learners_and_bad_reports(tmp_path, capsys):
+    assert main(["compare", "--own", "sarsa", "--peers", ""]) == 2
+    (tmp_path / "bad.json").write_text("[]")
+    assert main(["compare", "--peers", "", "--tuning", str(tmp_path / "bad.json")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown own learners ['sarsa']" in err and "not a pv-gait tune report" in err

@@ -241,11 +241,19 @@ def markdown(report: dict[str, Any]) -> str:
 
 
 def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_seeds: int, workers: int,
-                out_json: Path, out_md: Path, plots: Path, progress: bool = True) -> dict[str, Any]:
-    """Tune the peers, run every learner, write the JSON, the markdown and one PNG per K."""
+                out_json: Path, out_md: Path, plots: Path, progress: bool = True, own: "list[str] | None" = None,
+                tuning_report: "dict[str, Any] | None" = None) -> dict[str, Any]:
+    """Tune the peers (or take ``tuning_report``, a ``pv-gait tune`` report), run every learner, write
+    the JSON, the markdown and one PNG per K."""
     started = time.perf_counter()
-    tuning = tune(peers, steps, tune_seeds, workers, progress) if peers and tune_seeds else {}
-    jobs = [Job(name, "paper", (), s, k, steps) for k in ks for name in OWN for s in range(seeds)]
+    own = list(OWN) if own is None else own
+    if tuning_report is not None:
+        tuning = {name: t for name, t in tuning_report.items() if (name in peers or name in own) and t.get("chosen")}
+    else:
+        tuning = tune(peers, steps, tune_seeds, workers, progress) if peers and tune_seeds else {}
+    jobs = [Job(name, "paper", (), s, k, steps) for k in ks for name in own for s in range(seeds)]
+    jobs += [Job(name, "tuned", tuple(sorted(tuning[name]["chosen"].items())), s, k, steps)
+             for k in ks for name in own if name in tuning for s in range(seeds)]
     for p in peers:
         settings = {"default": {}, **({"tuned": tuning[p]["chosen"]} if p in tuning else {})}
         if settings.get("tuned") == {}:
@@ -253,7 +261,7 @@ def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_se
         jobs += [Job(p, name, tuple(sorted(params.items())), s, k, steps)
                  for k in ks for name, params in settings.items() for s in range(seeds)]
     rows = summarise(_pool_map(jobs, workers, progress))
-    rows.sort(key=lambda r: (r["n_irrelevant"], (list(OWN) + peers).index(r["learner"]), r["setting"]))
+    rows.sort(key=lambda r: (r["n_irrelevant"], (own + peers).index(r["learner"]), r["setting"]))
     report = {"seeds": seeds, "steps": steps, "ks": ks, "rows": rows, "tuning": tuning,
               "versions": software_versions() | _peer_versions(),
               "wall_clock_seconds": round(time.perf_counter() - started, 1)}
@@ -288,13 +296,25 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ValueError(f"unknown peers {sorted(unknown)}; choose from {', '.join(PEERS)}")
     if peers and peers_available():
         raise ValueError(peers_available())
+    own = [x for x in args.own.split(",") if x]
+    if set(own) - set(OWN):
+        raise ValueError(f"unknown own learners {sorted(set(own) - set(OWN))}; choose from {', '.join(OWN)}")
+    tuning_report = None
+    if args.tuning:
+        try:
+            tuning_report = json.loads(Path(args.tuning).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"--tuning {args.tuning}: cannot read a tuning report ({exc})") from None
+        if not isinstance(tuning_report, dict) or not all(isinstance(t, dict) for t in tuning_report.values()):
+            raise ValueError(f"--tuning {args.tuning}: not a pv-gait tune report")
     ks = [int(k) for k in args.k.split(",")]
     if any(k < 0 for k in ks):
         raise ValueError("--k values must be >= 0")
     if args.steps < CROSSING_WINDOW:
         raise ValueError(f"--steps must be at least {CROSSING_WINDOW}")
     report = run_compare(args.seeds, args.steps, ks, peers, args.tune_seeds, args.jobs, Path(args.json),
-                         Path(args.markdown), Path(args.plots), progress=not args.quiet)
+                         Path(args.markdown), Path(args.plots), progress=not args.quiet, own=own,
+                         tuning_report=tuning_report)
     print(Path(args.markdown).read_text())
     print(f"wrote {args.json}, {args.markdown}, {args.plots}/compare_k*.png in {report['wall_clock_seconds']} s")
     return 0
@@ -311,6 +331,8 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--peers", default="dqn,ppo,xcs", help="peers to run, comma separated ('' for none)")
     p.add_argument("--tune-seeds", type=nonnegative_int, default=2,
                    help=f"tuning seeds from {TUNE_SEED_BASE} (default 2; 0: defaults only)")
+    p.add_argument("--own", default=",".join(OWN), help=f"the project's learners to run (default {','.join(OWN)})")
+    p.add_argument("--tuning", help="a pv-gait tune report: its chosen settings run as 'tuned' (instead of the candidates)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
     p.add_argument("--json", default="docs/compare.json", help="JSON report (default docs/compare.json)")
     p.add_argument("--markdown", default="docs/compare.md", help="markdown report (default docs/compare.md)")
