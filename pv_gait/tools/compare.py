@@ -332,7 +332,8 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--tune-seeds", type=nonnegative_int, default=2,
                    help=f"tuning seeds from {TUNE_SEED_BASE} (default 2; 0: defaults only)")
     p.add_argument("--own", default=",".join(OWN), help=f"the project's learners to run (default {','.join(OWN)})")
-    p.add_argument("--tuning", help="a pv-gait tune report: its chosen settings run as 'tuned' (instead of the candidates)")
+    p.add_argument("--tuning", help="a pv-gait tune report: its chosen settings run as 'tuned' "
+                                    "(instead of the candidates)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
     p.add_argument("--json", default="docs/compare.json", help="JSON report (default docs/compare.json)")
     p.add_argument("--markdown", default="docs/compare.md", help="markdown report (default docs/compare.md)")

@@ -99,7 +99,8 @@ def objective_runs(learner: str, params: dict[str, Any], seeds: list[int], steps
 
 
 def tune_learner(learner: str, trials: int, seeds: list[int], steps: int, sampler_seed: int = 0,
-                 progress: bool = True, on_trial: Callable[[list[dict[str, Any]]], None] | None = None) -> dict[str, Any]:
+                 progress: bool = True,
+                 on_trial: Callable[[list[dict[str, Any]]], None] | None = None) -> dict[str, Any]:
     """Run the search for one learner; the report of every trial and the best parameters.
     ``on_trial(tried)`` is called after each trial (to save a long search as it goes)."""
     import optuna
@@ -170,9 +171,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
     p = sub.add_parser("tune", help="the same Optuna search for pr, DQN, PPO and XCS on the tuning seeds")
     p.add_argument("--learners", default=",".join(LEARNERS), help=f"comma separated (default {','.join(LEARNERS)})")
-    p.add_argument("--trials", type=int_at_least(1, "an integer >= 1"), default=20, help="configurations per learner (default 20)")
+    p.add_argument("--trials", type=int_at_least(1, "an integer >= 1"), default=20,
+                   help="configurations per learner (default 20)")
     p.add_argument("--seeds", type=positive_int, default=2, help=f"tuning seeds from {TUNE_SEED_BASE} (default 2)")
-    p.add_argument("--steps", type=int_at_least(1000, "an integer >= 1000"), default=20000, help="steps per run (default 20000)")
+    p.add_argument("--steps", type=int_at_least(1000, "an integer >= 1000"), default=20000,
+                   help="steps per run (default 20000)")
     p.add_argument("--json", default="docs/results/compare/tuning.json", help="report, updated per learner")
     p.add_argument("--quiet", action="store_true", help="no line per trial")
     p.set_defaults(func=cmd_tune)

@@ -118,7 +118,8 @@ def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: in
                 side = 1 - side
             bits |= leg if side else 0
             fixed |= leg
-            open_clauses = [(r & ~leg, v & ~leg) for r, v in open_clauses if not (r & leg) or bool(v & leg) == bool(side)]
+            kept = [(r, v) for r, v in open_clauses if not r & leg or bool(v & leg) == bool(side)]  # others are met
+            open_clauses = [(r & ~leg, v & ~leg) for r, v in kept]
         return bits | (default & ~fixed)
     if all(r == span for r, _ in clauses):
         # Every clause is one point of the 2^f: among any n + 1 distinct candidates one is free.
