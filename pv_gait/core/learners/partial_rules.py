@@ -368,9 +368,9 @@ class PartialRuleLearner:
         raise AssertionError("the empty rule always wins an action")
 
     def _claim_sizes(self, care: np.ndarray) -> np.ndarray:
-        """How many actions each ranked rule claims (``care``: the legs of their claims): 2^(legs it
-        leaves free); for the empty rule
-        (last), the actions no other ranked rule claims, bounded below by 2^legs minus their claims."""
+        """How many actions each ranked rule claims (``care``: the legs of the claims): 2^(legs it
+        leaves free); for the empty rule (last), the actions no other ranked rule claims, bounded
+        below by 2^legs minus their claims."""
         free = self.n_legs - np.bitwise_count(care)
         sizes = np.exp2(free)
         sizes[-1] = max(1.0, self.n_actions - sizes[:-1].sum())
