@@ -28,6 +28,7 @@ def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
     assert -50.0 <= pv["greedy_mean"] <= 50.0 and pv["seconds_median"] > 0
     assert (tmp_path / "plots" / "compare_k0.png").stat().st_size > 0 and (tmp_path / "plots" / "compare_k2.png").exists()
     assert "| pv | paper |" in (tmp_path / "c.md").read_text()
+    assert "![curves](plots/compare_k0.png)" in (tmp_path / "c.md").read_text()  # relative to the markdown
 
 
 def test_compare_refuses_unknown_peers_and_bad_budgets(tmp_path, capsys):

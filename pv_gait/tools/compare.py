@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -205,8 +206,8 @@ def _memory_text(memory: dict[str, int]) -> str:
     return text
 
 
-def markdown(report: dict[str, Any]) -> str:
-    """docs/compare.md."""
+def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
+    """docs/compare.md; ``plots`` is the PNG directory relative to the markdown file."""
     lines = ["# Partial views against the learners people would pick instead", "",
              f"`pv-gait compare` on this machine: {report['seeds']} seeds (0..{report['seeds'] - 1}), "
              f"{report['steps']:,} environment steps each, `pv_gait/HexapodGait-v0` with 200-step episodes. "
@@ -217,7 +218,7 @@ def markdown(report: dict[str, Any]) -> str:
              f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
              f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds.", ""]
     for k in report["ks"]:
-        lines += [f"## K = {k} irrelevant features", "", f"![curves](results/compare/compare_k{k}.png)", ""]
+        lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
             ("learner", "setting", "online final", "greedy", "steps to 90%", "seconds", "memory"),
             [(r["learner"], r["setting"], f"{r['online_final_mean']:.2f} +- {r['online_final_ci95']:.2f}",
@@ -270,7 +271,7 @@ def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_se
         plot(rows, k, plots / f"compare_k{k}.png")
     out_json.parent.mkdir(parents=True, exist_ok=True)
     out_json.write_text(json.dumps(report, indent=1) + "\n")
-    out_md.write_text(markdown(report))
+    out_md.write_text(markdown(report, os.path.relpath(plots, out_md.parent)))
     return report
 
 
