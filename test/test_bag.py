@@ -168,6 +168,24 @@ def test_truncated_bag_recovers_its_complete_chunks_and_reports(recorded_bag, tm
     assert (work / "recovered" / "metadata.yaml").exists()
 
 
+def test_recover_leaves_out_a_topic_whose_type_name_is_damaged(recorded_bag, tmp_path):
+    """A bit flipped in a schema's type name (found by the fuzz test): recover reports, never raises."""
+    bag, _ = recorded_bag
+    data = bytearray((bag / "roundtrip_0.mcap").read_bytes())
+    name = b"diagnostic_msgs/msg/DiagnosticArray"
+    at = data.find(name)
+    assert at >= 0
+    while at >= 0:  # every copy of the schema record (data section and summary)
+        data[at] ^= 1  # 'd' -> 'e'
+        at = data.find(name, at + 1)
+    (tmp_path / "f.mcap").write_bytes(bytes(data))
+    report = recover(tmp_path / "f.mcap", tmp_path / "out")
+    assert report.unreadable and all(n > 0 for n in report.unreadable.values())
+    assert not set(report.unreadable) & set(report.messages)  # the other topics are all copied
+    assert sum(report.messages.values()) == len(_messages_in_file_order(tmp_path / "out" / "out_0.mcap"))
+    assert any("unknown message type" in line for line in report.lines())
+
+
 def test_unreadable_bags_give_clear_errors(tmp_path):
     with pytest.raises(BagError, match="no bag"):
         list(read_messages(tmp_path / "missing"))

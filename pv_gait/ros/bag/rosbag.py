@@ -283,12 +283,16 @@ class RecoveryReport:
     bytes_total: int = 0
     bytes_used: int = 0
     error: str = ""
+    unreadable: Counter = field(default_factory=Counter)
+    """Messages left out per topic because its schema record names no known message type (a
+    damaged schema: schema records are not CRC-checked outside chunks)."""
 
     def lines(self) -> list[str]:
         lost = self.bytes_total - self.bytes_used
         out = [f"recovered {sum(self.messages.values())} messages in {self.chunks} complete chunks from {self.source}",
                f"  into {self.output}"]
         out += [f"  {topic}: {n}" for topic, n in sorted(self.messages.items())]
+        out += [f"  left out, unknown message type: {topic}: {n}" for topic, n in sorted(self.unreadable.items())]
         out.append(f"  lost: the last {lost} of {self.bytes_total} bytes (" + (self.error or "no damage found") + ")")
         return out
 
@@ -329,9 +333,17 @@ def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryR
     writer = BagWriter(out_dir)
     for channel, message in pending:
         schema = schemas.get(channel.schema_id)
+        if channel.topic in report.unreadable:
+            report.unreadable[channel.topic] += 1
+            continue
         if channel.topic not in writer.topics:
-            writer.add_topic(channel.topic, schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""),
-                             channel.metadata.get("topic_type_hash") or None)
+            try:
+                writer.add_topic(channel.topic, schema.name if schema else "",
+                                 channel.metadata.get("offered_qos_profiles", ""),
+                                 channel.metadata.get("topic_type_hash") or None)
+            except BagError:  # the type name itself is damaged: its messages cannot be described
+                report.unreadable[channel.topic] += 1
+                continue
         writer.write(channel.topic, message.data, message.log_time, message.publish_time)
         report.messages[channel.topic] += 1
     writer.close()
