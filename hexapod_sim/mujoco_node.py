@@ -19,7 +19,7 @@ from dataclasses import replace
 from typing import Any
 
 from hexapod_sim.mujoco_model import MujocoHexapod, PhysicsConfig
-from hexapod_sim.sim_node import HexapodSimNode, _report
+from hexapod_sim.sim_node import HexapodSimNode
 from pv_gait.ros.node_support import declare, run_node
 
 _DEFAULTS = PhysicsConfig()
@@ -46,7 +46,7 @@ class HexapodMujocoNode(HexapodSimNode):
 
 def main(args: "list[str] | None" = None) -> int:
     """Console script ``hexapod_mujoco``."""
-    return run_node(HexapodMujocoNode, args, on_exit=_report)
+    return run_node(HexapodMujocoNode, args)
 
 
 if __name__ == "__main__":

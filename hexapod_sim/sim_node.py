@@ -26,7 +26,8 @@ from typing import Any
 
 from rclpy.node import Node
 
-from hexapod_sim.model import HexapodModel
+from hexapod_sim.model import Geometry, HexapodModel
+from hexapod_sim.scene import scene
 from pv_gait.ros import contract
 from pv_gait.ros.node_support import InputMonitor, declare, publisher, rng_streams, run_node, subscription
 
@@ -56,6 +57,11 @@ class HexapodSimNode(Node):
         self.max_steps = declare(self, "max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12)
         state_file = declare(self, "state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none.")
         self.state_every = declare(self, "state_every", 100, "Save the state file every this many steps.", 1, 10**9)
+        marker_rate = declare(self, "marker_rate", 10.0, "Markers and pose for viewers (/hexapod/markers, /hexapod/pose) "
+                              "per second of wall time, off the stepping path; 0: none.", 0.0, 100.0)
+        self.marker_frame = declare(self, "marker_frame", "odom", "Frame of the markers: odom (the robot walks through "
+                                    "it) or base_link (the robot stays put: viewers without TF).",
+                                    choices=contract.MARKER_FRAMES)
 
         self.robot = self.make_robot(rng_streams(seed)["robot"])
         self.step = 0
@@ -79,6 +85,10 @@ class HexapodSimNode(Node):
         self.pub_clock = publisher(self, contract.CLOCK)
         self.pub_diagnostics = publisher(self, contract.DIAGNOSTICS)
         subscription(self, contract.LEG_COMMANDS, self.on_command)
+        if marker_rate > 0:
+            self.pub_markers = publisher(self, contract.MARKERS)
+            self.pub_pose = publisher(self, contract.POSE)
+            self.create_timer(1.0 / marker_rate, self.publish_markers)
         self._last_publish = time.monotonic()
         if self.mode == "lockstep":
             self._timeout = timeout
@@ -119,6 +129,14 @@ class HexapodSimNode(Node):
         self.pub_stability.publish(contract.stability_msg(self.step, self.vetoed, self.episode_start))
         self._last_publish = time.monotonic()
 
+    def publish_markers(self) -> None:
+        """What a viewer shows of the current step (markers and pose, pv_gait.ros.contract)."""
+        alpha, _lift, force = self.robot.measure()
+        body_x = self.distance_m if self.marker_frame == "odom" else 0.0
+        view = scene(alpha, force, body_x, getattr(self.robot, "geometry", Geometry()))
+        self.pub_markers.publish(contract.markers_msg(self.step, view, self.vetoed, self.marker_frame))
+        self.pub_pose.publish(contract.pose_msg(self.step, self.distance_m))
+
     def execute(self, action: int) -> None:
         """Run one control step with ``action`` and publish the new state."""
         result = self.robot.step(action)  # the model vetoes unstable commands itself
@@ -158,6 +176,11 @@ class HexapodSimNode(Node):
         else:
             self._pending = action
 
+    def closing_report(self) -> str:
+        """The closing line of the node (pv_gait.ros.node_support.run_node)."""
+        return (f"stopped at step {self.step}: {self.executed} commands, {self.vetoes} vetoed, {self.falls} falls, "
+                f"{self.resends} re-sends, {sum(self.monitor.rejected.values())} inputs rejected")
+
     def on_resend_timer(self) -> None:
         """Lockstep: publish the current step again if the graph went quiet."""
         if not self.finished and time.monotonic() - self._last_publish >= self._timeout:
@@ -175,14 +198,9 @@ class HexapodSimNode(Node):
         self.execute(action)
 
 
-def _report(node: HexapodSimNode) -> str:
-    return (f"stopped at step {node.step}: {node.executed} commands, {node.vetoes} vetoed, {node.falls} falls, "
-            f"{node.resends} re-sends, {sum(node.monitor.rejected.values())} inputs rejected")
-
-
 def main(args: "list[str] | None" = None) -> int:
     """Console script ``hexapod_sim``."""
-    return run_node(HexapodSimNode, args, on_exit=_report)
+    return run_node(HexapodSimNode, args)
 
 
 if __name__ == "__main__":

@@ -224,6 +224,67 @@ def test_analysis_of_a_recorded_run_matches_the_run_log(graph_run, tmp_path):
     assert json.loads((tmp_path / "analysis" / "summary.json").read_text())["steps"] == 1500
 
 
+def test_recorded_markers_show_the_measured_robot_and_its_support(graph_run):
+    """/hexapod/markers of a recorded run, decoded by an independent reader (rosbags): the
+    feet are where the recorded joint states and odometry of the same step put them, the
+    support polygon's vertices are supporting feet and enclose every one of them, and the
+    centre of mass lies inside it after every accepted command."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from hexapod_sim.model import ALPHA_LIMIT, LEG_ROW, Geometry
+    from hexapod_sim.scene import point_in_polygon
+
+    bag, log = graph_run
+    store = get_typestore(Stores.ROS2_JAZZY)
+    markers, joints = [], {}
+    with Reader(bag) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types[contract.MARKERS] == "visualization_msgs/msg/MarkerArray"
+        assert types[contract.POSE] == "geometry_msgs/msg/PoseStamped"
+        for conn, _, raw in reader.messages():
+            if conn.topic == contract.MARKERS:
+                markers.append(store.deserialize_cdr(raw, conn.msgtype))
+            elif conn.topic == contract.JOINT_STATES:
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+                joints[msg.header.stamp.sec * 10 + msg.header.stamp.nanosec // 100_000_000] = msg
+    assert len(markers) >= 5  # 10 Hz over a run of a few seconds
+    geometry, checked = Geometry(), 0
+    for array in markers:
+        by_ns: dict[str, list] = {}
+        for m in array.markers:
+            assert m.header.frame_id == "odom"
+            by_ns.setdefault(m.ns, []).append(m)
+        assert set(by_ns) == set(contract.MARKER_NAMESPACES)
+        stamp = array.markers[0].header.stamp
+        step = stamp.sec * 10 + stamp.nanosec // 100_000_000
+        feet = sorted(by_ns["feet"], key=lambda m: m.id)
+        xy = np.array([(m.pose.position.x, m.pose.position.y) for m in feet])
+        on_ground = np.array([m.pose.position.z == 0.0 for m in feet])
+        if step in joints and step in log.odometry:  # the same step's measurement
+            alpha = np.array(joints[step].position[:6])
+            expected_x = log.odometry[step] + (np.array(LEG_ROW) * geometry.leg_pitch
+                                               + alpha / ALPHA_LIMIT * geometry.half_swing) / 1000.0
+            np.testing.assert_allclose(xy[:, 0], expected_x, atol=1e-9)
+            np.testing.assert_array_equal(on_ground, np.array(joints[step].effort[6:]) >= contract.CONTACT_THRESHOLD)
+        polygon = np.array([(p.x, p.y) for p in by_ns["support"][0].points])
+        assert np.allclose(polygon[0], polygon[-1])  # a closed line
+        vertices = polygon[:-1]
+        supporting = {tuple(np.round(v, 9)) for v in xy[on_ground]}
+        assert {tuple(np.round(v, 9)) for v in vertices} <= supporting
+        for foot in xy[on_ground]:  # every supporting foot inside or on the polygon
+            edges = np.roll(vertices, -1, axis=0) - vertices
+            rel = foot - vertices
+            assert np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= -1e-12)
+        com = by_ns["com"][0].pose.position
+        if step > 0 and step in log.vetoed and not log.vetoed[step] and not log.episode_start.get(step, False):
+            assert point_in_polygon(np.array([com.x, com.y]), vertices)
+            assert by_ns["com"][0].color.g > by_ns["com"][0].color.r  # drawn green
+            checked += 1
+        assert by_ns["veto"][0].action == (0 if log.vetoed.get(step) else 2)  # ADD / DELETE
+    assert checked >= 5
+
+
 def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
     from pv_gait.ros.bag.replay import replay
 

@@ -85,6 +85,32 @@ def test_lockstep_ros_run_reproduces_the_in_process_reward_sequence_exactly(grap
     assert graph.log.episode_starts == {0, 200, 400, 600}
 
 
+def test_the_composed_container_reproduces_the_in_process_run_and_its_recorder_misses_no_step(tmp_path):
+    """Robot, features and learner in one container process (pv_gait.ros.container), a
+    recorder beside it: the rewards are the in-process run's to the bit, and the bag holds
+    every step (the container builds the learner only once the monitors matched)."""
+    from pv_gait.ros.bag.reading import load_run
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    steps, seed = 600, 4
+    config = GraphConfig(steps=steps, log_dir=tmp_path / "logs", seed=seed, composed=True, record=tmp_path / "bag",
+                         domain_id=int(os.environ["ROS_DOMAIN_ID"]), max_restarts=0, stall_timeout=120.0)
+    with GraphRun(config) as g:
+        log = g.follow()
+        g.wait(0.5)  # the recorder gets the last messages
+    assert [p.name for p in g.processes] == ["recorder", "container"]
+    assert not g.failed_nodes, g.codes
+    _, rewards = log.rewards()
+    assert np.array_equal(rewards, run("pv", seed, steps).rewards)
+    recorded = load_run(tmp_path / "bag")
+    assert set(range(steps + 1)) <= set(recorded.odometry)
+    _, bag_rewards = recorded.rewards()
+    assert np.array_equal(bag_rewards[:steps], rewards)
+    closing = (tmp_path / "logs" / "container.log").read_text()
+    for name in ("hexapod_sim", "learner"):  # each node of the container stopped cleanly and reported
+        assert f"[{name}] " in closing
+
+
 def test_three_processes_learn_through_ros(graph):
     steps = 4000
     graph.start_graph(learner={"seed": 2}, feature_detector={"seed": 2}, hexapod_sim={"seed": 2, "max_steps": steps})

@@ -23,10 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 
 from hexapod_sim.model import (  # noqa: F401  (the measurement constants are part of the contract)
     ALPHA_LIMIT,
@@ -49,6 +52,8 @@ LEG_COMMANDS = "/hexapod/leg_commands"  # learner -> robot : sensor_msgs/JointSt
 FEATURES = "/hexapod/features"  # feature detector -> learner : sensor_msgs/JointState
 CLOCK = "/clock"  # robot (lockstep) -> : rosgraph_msgs/Clock
 DIAGNOSTICS = "/diagnostics"  # every node -> : diagnostic_msgs/DiagnosticArray (input problems)
+MARKERS = "/hexapod/markers"  # robot -> viewers : visualization_msgs/MarkerArray (at marker_rate, odom frame)
+POSE = "/hexapod/pose"  # robot -> viewers : geometry_msgs/PoseStamped (the body, with the markers)
 
 #: Every topic of the contract with its message type (used by recorder and replay).
 TOPIC_TYPES: dict[str, type] = {
@@ -59,6 +64,8 @@ TOPIC_TYPES: dict[str, type] = {
     FEATURES: JointState,
     CLOCK: Clock,
     DIAGNOSTICS: DiagnosticArray,
+    MARKERS: MarkerArray,
+    POSE: PoseStamped,
 }
 
 # -- QoS -------------------------------------------------------------------------
@@ -74,6 +81,9 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+#: Markers and pose: for viewers, at a wall-clock rate off the lockstep path. Reliable
+#: (RViz's and Foxglove's default readers are reliable), depth 10: a slow viewer skips frames.
+VIEW_QOS = DIAGNOSTICS_QOS
 
 #: Commands: the same, but the learner's writer is transient local. The learner is
 #: started last (in lockstep nothing moves without it), so a watcher or the recorder
@@ -95,6 +105,8 @@ TOPIC_QOS: dict[str, QoSProfile] = {name: STEP_QOS for name in TOPIC_TYPES}
 TOPIC_QOS[LEG_COMMANDS] = COMMAND_QOS
 TOPIC_QOS[CLOCK] = CLOCK_QOS
 TOPIC_QOS[DIAGNOSTICS] = DIAGNOSTICS_QOS
+TOPIC_QOS[MARKERS] = VIEW_QOS
+TOPIC_QOS[POSE] = VIEW_QOS
 
 
 def reader_qos(topic: str, monitor: bool = False) -> QoSProfile:
@@ -333,3 +345,74 @@ def parse_features(msg: JointState, names: tuple[str, ...]) -> tuple[int, np.nda
     if len(pos) != len(names) or not np.all((pos == 0.0) | (pos == 1.0)):
         raise ContractError("features: values must be 0 or 1, one per name")
     return stamp_step(msg.header.stamp), pos == 1.0
+
+
+# -- robot side: what a viewer shows -------------------------------------------------------
+
+#: Marker namespaces of /hexapod/markers; each keeps its ids, so a viewer updates them in place.
+MARKER_NAMESPACES = ("body", "legs", "feet", "support", "com", "veto")
+_STANCE, _SWING = ColorRGBA(r=0.1, g=0.6, b=0.2, a=1.0), ColorRGBA(r=1.0, g=0.55, b=0.0, a=1.0)
+_BODY, _SUPPORT = ColorRGBA(r=0.4, g=0.4, b=0.45, a=0.8), ColorRGBA(r=0.1, g=0.3, b=0.9, a=1.0)
+_INSIDE, _OUTSIDE = ColorRGBA(r=0.0, g=0.8, b=0.0, a=1.0), ColorRGBA(r=0.9, g=0.0, b=0.0, a=1.0)
+
+
+#: Frames the markers can be drawn in: the odometry frame (the robot walks through it) or
+#: the body frame (the robot stays put, for viewers without TF to follow it).
+MARKER_FRAMES = ("odom", "base_link")
+
+
+def _marker(step: int, frame: str, ns: str, ident: int, kind: int, scale: tuple[float, float, float],
+            color: ColorRGBA) -> Marker:
+    m = Marker()
+    m.header.stamp = step_stamp(step)
+    m.header.frame_id = frame
+    m.ns, m.id, m.type, m.action = ns, ident, kind, Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale.x, m.scale.y, m.scale.z = scale
+    m.color = color
+    m.frame_locked = False
+    return m
+
+
+def _point(xyz: "np.ndarray | tuple[float, float, float]") -> Point:
+    return Point(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2]))
+
+
+def markers_msg(step: int, scene, vetoed: bool, frame: str = "odom") -> MarkerArray:
+    """The robot at ``step`` (a hexapod_sim.scene.Scene, in ``frame``) as markers:
+    body (cube), legs (hip-foot lines, green in stance, orange in swing), feet (spheres,
+    same colours), support polygon (blue closed line on the floor, its vertices = the
+    extreme supporting feet), centre of mass (sphere on the floor, green inside the
+    support, red outside) and, if the command for step - 1 was vetoed, a red text."""
+    out = MarkerArray()
+    body = _marker(step, frame, "body", 0, Marker.CUBE, (0.17, 0.04, 0.015), _BODY)
+    body.pose.position = _point(scene.body)
+    out.markers.append(body)
+    for j in range(len(scene.feet)):
+        color = _STANCE if scene.on_ground[j] else _SWING
+        leg = _marker(step, frame, "legs", j, Marker.LINE_STRIP, (0.004, 0.0, 0.0), color)
+        leg.points = [_point(scene.hips[j]), _point(scene.feet[j])]
+        foot = _marker(step, frame, "feet", j, Marker.SPHERE, (0.01, 0.01, 0.01), color)
+        foot.pose.position = _point(scene.feet[j])
+        out.markers += [leg, foot]
+    support = _marker(step, frame, "support", 0, Marker.LINE_STRIP, (0.003, 0.0, 0.0), _SUPPORT)
+    vertices = [(x, y, 0.0) for x, y in scene.support]
+    support.points = [_point(v) for v in vertices + vertices[:1]]
+    com = _marker(step, frame, "com", 0, Marker.SPHERE, (0.012, 0.012, 0.012), _INSIDE if scene.com_inside else _OUTSIDE)
+    com.pose.position = _point((scene.body[0], scene.body[1], 0.0))
+    veto = _marker(step, frame, "veto", 0, Marker.TEXT_VIEW_FACING, (0.0, 0.0, 0.03), _OUTSIDE)
+    veto.pose.position = _point((scene.body[0], scene.body[1], scene.body[2] + 0.05))
+    veto.text = "command vetoed"
+    veto.action = Marker.ADD if vetoed else Marker.DELETE
+    out.markers += [support, com, veto]
+    return out
+
+
+def pose_msg(step: int, distance_m: float) -> PoseStamped:
+    """The body pose of ``step`` in the odom frame (x = distance walked)."""
+    msg = PoseStamped()
+    msg.header.stamp = step_stamp(step)
+    msg.header.frame_id = "odom"
+    msg.pose.position.x = float(distance_m)
+    msg.pose.orientation.w = 1.0
+    return msg

@@ -40,6 +40,7 @@ NODE_MODULES = {
     "feature_detector": "pv_gait.ros.feature_detector_node",
     "learner": "pv_gait.ros.learner_node",
     "recorder": "pv_gait.ros.recorder_node",
+    "container": "pv_gait.ros.container",
 }
 
 
@@ -110,9 +111,11 @@ class NodeProcess:
         return self.proc.poll()
 
 
-def node_command(name: str, params_file: "Path | None", overrides: dict[str, object]) -> list[str]:
-    """argv of one node: ``python -m <module> --ros-args [--params-file F] -p k:=v ...``."""
-    argv = [sys.executable, "-m", NODE_MODULES[name], "--ros-args"]
+def node_command(name: str, params_file: "Path | None", overrides: dict[str, object],
+                 own_args: "list[str] | None" = None) -> list[str]:
+    """argv of one node: ``python -m <module> [own args] --ros-args [--params-file F] -p k:=v ...``
+    (a key ``node:name`` is rcl's rule for one node of a container)."""
+    argv = [sys.executable, "-m", NODE_MODULES[name], *(own_args or []), "--ros-args"]
     if params_file is not None:
         argv += ["--params-file", str(params_file)]
     for key, value in overrides.items():
@@ -123,10 +126,13 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
                     env: dict[str, str], log_dir: Path, record: "Path | None" = None,
-                    robot: str = "hexapod_sim", learner: "dict[str, object] | None" = None) -> list[NodeProcess]:
+                    robot: str = "hexapod_sim", learner: "dict[str, object] | None" = None,
+                    composed: bool = False) -> list[NodeProcess]:
     """The node processes of one run (not started): the robot node (``hexapod_sim`` or
     ``hexapod_mujoco``), the feature detector, the learner (with the extra parameters
-    ``learner``), and the recorder if ``record``."""
+    ``learner``), and the recorder if ``record``. ``composed``: the first three run in
+    one ``container`` process (pv_gait.ros.container), which builds the learner once
+    the watcher (and the recorder) matched the robot's odometry."""
     # The simulator keeps its step counter and the learner its checkpoint in the
     # log directory, so that a node restarted by `watch` carries on.
     overrides: dict[str, dict[str, object]] = {
@@ -137,6 +143,14 @@ def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps
     }
     if record is not None:
         overrides["recorder"] = {"output": str(record)}
+    if composed:
+        loop = (robot, "feature_detector", "learner")
+        own = [*loop, "--wait-for-subscribers", str(1 + (record is not None))]  # the watcher, the recorder
+        container = NodeProcess("container", node_command("container", params_file, {
+            f"{node}:{key}": value for node in loop for key, value in overrides[node].items()}, own),
+            env, log_dir / "container.log")
+        return ([NodeProcess("recorder", node_command("recorder", params_file, overrides["recorder"]), env,
+                             log_dir / "recorder.log")] if record is not None else []) + [container]
     return [NodeProcess(name, node_command(name, params_file, overrides[name]), env, log_dir / f"{name}.log")
             for name in (robot, "feature_detector", "learner", "recorder") if name in overrides]
 
@@ -161,7 +175,7 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
     recording), then start the learner. In lockstep nothing advances without
     the learner, so neither the watcher nor the recorder misses a step."""
     by_name = {p.name: p for p in processes}
-    robot = next(p for p in processes if is_robot(p.name))
+    robot = next(p for p in processes if is_robot(p.name) or p.name == "container")
     for name in ("recorder", robot.name, "feature_detector"):
         if name in by_name:
             by_name[name].start()
@@ -173,7 +187,8 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
             raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {robot.log_path.parent}")
         if time.monotonic() > deadline:
             raise RuntimeError(f"step 0 of the robot was not received within {timeout} s (DDS discovery failed?)")
-    by_name["learner"].start()
+    if "learner" in by_name:  # a container starts its learner itself
+        by_name["learner"].start()
 
 
 def finish_bag_parts(parts: list[Path]) -> list[tuple[str, "Path | None"]]:
@@ -238,6 +253,8 @@ class GraphConfig:
     """Seconds without a new step after which the run fails."""
     progress: bool = False
     """Show a progress bar with the running average reward."""
+    composed: bool = False
+    """Run robot, feature detector and learner in one container process (pv_gait.ros.container)."""
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOT_NODES.values():
@@ -262,7 +279,8 @@ class GraphRun:
         params_file = config.params_file if config.params_file is not None else config_dir() / "paper.yaml"
         config.log_dir.mkdir(parents=True, exist_ok=True)
         self.processes = graph_processes(params_file, config.seed, config.algorithm, config.steps, config.mode, self.env,
-                                         config.log_dir, config.record, robot=config.robot, learner=config.learner)
+                                         config.log_dir, config.record, robot=config.robot, learner=config.learner,
+                                         composed=config.composed)
         self.log = StepLog()
         #: perf_counter() at which the watcher received each step's first odometry (the benchmark's clock).
         self.arrivals: dict[int, float] = {}
@@ -279,12 +297,11 @@ class GraphRun:
     def _open_watcher(self) -> None:
         os.environ.update({k: v for k, v in self.env.items() if k.startswith("ROS_")})
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
 
         from pv_gait.ros import contract
-        from pv_gait.ros.node_support import subscription
+        from pv_gait.ros.node_support import make_executor, subscription
         from pv_gait.ros.recorder_node import RECORDER_STATUS
 
         log = self.log
@@ -325,7 +342,7 @@ class GraphRun:
         subscription(node, contract.DIAGNOSTICS, on_diagnostics, monitor=True)
         if self.hook is not None:
             self.hook.attach(node)
-        self._node, self._executor = node, SingleThreadedExecutor()
+        self._node, self._executor = node, make_executor()
         self._executor.add_node(node)
         # Ctrl-C / SIGTERM only set a flag that the loop checks between two spins. With
         # rclpy's handlers the context was shut down at any moment, and a call into rclpy

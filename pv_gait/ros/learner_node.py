@@ -127,6 +127,13 @@ class LearnerNode(Node):
             save_checkpoint(self.learner, self.checkpoint,
                             {"learned": self.learned, "step": None if self.last is None else self.last.step})
 
+    def closing_report(self) -> str:
+        """Save the checkpoint; the closing line of the node (pv_gait.ros.node_support.run_node)."""
+        self.save()
+        last = "none" if self.last is None else str(self.last.step)
+        return (f"stopped: last step {last}, {self.learned} transitions learned ({self.resumed_from} before resuming), "
+                f"{sum(self.monitor.rejected.values())} inputs rejected")
+
     # -- message handlers: parse, validate, store ----------------------------------
     def _receive(self, topic: str, parse: Callable[[Any], tuple[int, Any]], add: Callable[[int, Any], None], msg: Any) -> None:
         """Parse one message of ``topic`` into the inbox with ``add(step, value)``, then try to act."""
@@ -186,16 +193,9 @@ class LearnerNode(Node):
         self.pub.publish(msg)
 
 
-def _report(node: LearnerNode) -> str:
-    node.save()
-    last = "none" if node.last is None else str(node.last.step)
-    return (f"stopped: last step {last}, {node.learned} transitions learned ({node.resumed_from} before resuming), "
-            f"{sum(node.monitor.rejected.values())} inputs rejected")
-
-
 def main(args: "list[str] | None" = None) -> int:
     """Console script ``learner``."""
-    return run_node(LearnerNode, args, on_exit=_report)
+    return run_node(LearnerNode, args)
 
 
 if __name__ == "__main__":

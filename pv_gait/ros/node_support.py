@@ -8,11 +8,12 @@ clear line instead of a traceback.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections import Counter
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -24,9 +25,6 @@ from rclpy.node import Node
 
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
-
-N = TypeVar("N", bound=Node)
-
 
 def rng_streams(seed: int) -> dict[str, np.random.Generator]:
     """The run's seeded random streams (``pv_gait.core.seeding``): a node draws from the stream
@@ -120,14 +118,32 @@ class InputMonitor:
         self._pub.publish(msg)
 
 
-def make_executor(context=None) -> Executor:
-    """The executor of the pv_gait nodes: rclpy's SingleThreadedExecutor.
+#: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
+EXECUTOR_ENV = "PV_GAIT_EXECUTOR"
+EXECUTORS = ("lean", "rclpy")
+
+
+def executor_kind(kind: "str | None" = None) -> str:
+    """``kind``, or $PV_GAIT_EXECUTOR, or ``lean``; ValueError for anything else."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or "lean"
+    if kind not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={kind!r}: must be one of {', '.join(EXECUTORS)}")
+    return kind
+
+
+def make_executor(context=None, kind: "str | None" = None) -> Executor:
+    """The executor of the pv_gait nodes: ``lean`` (default, pv_gait.ros.lean_executor) or
+    ``rclpy`` (rclpy's SingleThreadedExecutor); ``kind`` None reads $PV_GAIT_EXECUTOR.
 
     (rclpy.experimental.EventsExecutor of these Jazzy wheels was tried: the
     lockstep graph made no progress and the nodes ignored SIGINT, so it is
-    not used.)
+    not offered.)
     """
-    return SingleThreadedExecutor(context=context)
+    if executor_kind(kind) == "rclpy":
+        return SingleThreadedExecutor(context=context)
+    from pv_gait.ros.lean_executor import LeanExecutor
+
+    return LeanExecutor(context=context)
 
 
 def node_help(factory: Callable[..., Node]) -> str:
@@ -139,25 +155,44 @@ def node_help(factory: Callable[..., Node]) -> str:
             "running node. Parameter files for the paper's experiments: config/paper.yaml, config/irrelevant_features.yaml.")
 
 
-def run_node(factory: Callable[[], N], args: "list[str] | None" = None, on_exit: "Callable[[N], str] | None" = None) -> int:
+def run_node(factory: Callable[[], Node], args: "list[str] | None" = None, executor: "str | None" = None) -> int:
     """init, build the node, spin until Ctrl-C / SIGTERM / shutdown, clean up. Returns an exit status.
 
-    ``on_exit(node)`` returns a closing line, printed to stderr (the context
-    may already be shut down by the signal, so the ROS logger is not used).
+    A node with a ``closing_report()`` method finishes its work there (the learner saves
+    its checkpoint, the recorder finalises its bag) and returns a closing line, printed
+    to stderr (the context may already be shut down by the signal, so the ROS logger is
+    not used). ``executor``: the kind of make_executor (None: $PV_GAIT_EXECUTOR, else lean).
     """
     argv = sys.argv[1:] if args is None else list(args)
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if "-h" in own or "--help" in own:
         print(node_help(factory))
         return 0
+    return run_nodes([factory], args, executor)
+
+
+def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = None, executor: "str | None" = None,
+              before: "Callable[[int, list[Node], Executor], None] | None" = None) -> int:
+    """run_node for several nodes in one process and one executor (the composition of
+    pv_gait.ros.container). ``before(k, nodes, executor)`` runs before the k-th node is
+    built (the container waits there for the monitors to match); the nodes stop in
+    reverse order."""
+    try:
+        kind = executor_kind(executor)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=args)
-    node: "N | None" = None
-    executor = make_executor()
+    nodes: list[Node] = []
+    spinner = make_executor(kind=kind)
     status = 0
     try:
-        node = factory()
-        executor.add_node(node)
-        executor.spin()
+        for k, factory in enumerate(factories):
+            if before is not None:
+                before(k, nodes, spinner)
+            nodes.append(factory())
+            spinner.add_node(nodes[-1])
+        spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (InvalidParameterValueException, InvalidParameterTypeException, ParameterException) as exc:
@@ -167,11 +202,12 @@ def run_node(factory: Callable[[], N], args: "list[str] | None" = None, on_exit:
         print(f"error: {exc}", file=sys.stderr)
         status = 2
     finally:
-        if node is not None:
-            if on_exit is not None:
-                print(f"[{node.get_name()}] {on_exit(node)}", file=sys.stderr, flush=True)
-            executor.remove_node(node)
+        for node in reversed(nodes):
+            report = getattr(node, "closing_report", None)
+            if report is not None:
+                print(f"[{node.get_name()}] {report()}", file=sys.stderr, flush=True)
+            spinner.remove_node(node)
             node.destroy_node()
-        executor.shutdown()
+        spinner.shutdown()
         rclpy.try_shutdown()
     return status

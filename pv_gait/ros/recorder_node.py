@@ -84,6 +84,12 @@ class RecorderNode(Node):
         """True once the per-step topics of the robot and the feature detector are being recorded."""
         return all(t in self.seen for t in _NEEDED)
 
+    def closing_report(self) -> str:
+        """Finalise the bag; the closing line of the node (pv_gait.ros.node_support.run_node)."""
+        path = self.writer.close()
+        counts = ", ".join(f"{t} {n}" for t, n in sorted(self.seen.items()))
+        return f"bag finalised: {path} ({sum(self.seen.values())} messages: {counts})"
+
     def publish_status(self) -> None:
         """/diagnostics status of the recording (OK once ready)."""
         status = DiagnosticStatus(name=RECORDER_STATUS if self.ready else "recorder: waiting", hardware_id="pv_gait",
@@ -95,15 +101,9 @@ class RecorderNode(Node):
         self.status_pub.publish(msg)
 
 
-def _finalise(node: RecorderNode) -> str:
-    path = node.writer.close()
-    counts = ", ".join(f"{t} {n}" for t, n in sorted(node.seen.items()))
-    return f"bag finalised: {path} ({sum(node.seen.values())} messages: {counts})"
-
-
 def main(args: "list[str] | None" = None) -> int:
     """Console script ``recorder``."""
-    return run_node(RecorderNode, args, on_exit=_finalise)
+    return run_node(RecorderNode, args)
 
 
 if __name__ == "__main__":

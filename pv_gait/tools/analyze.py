@@ -15,7 +15,7 @@ import numpy as np
 from hexapod_sim.model import LEGS
 from pv_gait.core.gait import describe_pattern
 from pv_gait.core.steplog import StepLog
-from pv_gait.ros.bag.reading import load_run
+from pv_gait.ros.bag.reading import leg_states, load_run
 from pv_gait.ros.bag.rosbag import BagError
 
 # -- analysis outputs ----------------------------------------------------------------------
@@ -72,8 +72,57 @@ def plot_gait_diagram(run: StepLog, windows: list[tuple[int, int]], path: Path) 
     plt.close(fig)
 
 
-def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, gait_window: int = 60) -> dict:
-    """Write learning_curve.png/.csv, gait.png and summary.json/.md for a bag; return the summary."""
+def render_animation(run: StepLog, legs: dict, steps: list[int], path: Path, fps: float = 5.0) -> int:
+    """A top view of the robot walking through ``steps`` (GIF via matplotlib's Pillow writer),
+    drawn from the measured leg states ``legs`` and the odometry of ``run`` with the viewer's
+    geometry (hexapod_sim.scene): body, legs, feet (filled: supporting, hollow: in the air),
+    support polygon and centre of mass (green inside the support, red outside), the view
+    following the body. Returns the number of frames."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from hexapod_sim.scene import scene
+
+    frames = [k for k in steps if k in legs and k in run.odometry]
+    if not frames:
+        raise BagError("no step of the animation has both joint states and odometry in the bag")
+    fig, ax = plt.subplots(figsize=(4.2, 3.2), dpi=80)
+
+    def draw(k: int) -> None:
+        ax.clear()
+        view = scene(legs[k].alpha, legs[k].foot_force, run.odometry[k])
+        x0 = view.body[0]
+        ax.add_patch(plt.Rectangle((x0 - 0.085, -0.02), 0.17, 0.04, color="0.6", alpha=0.8))
+        if len(view.support) >= 3:
+            ax.add_patch(plt.Polygon(view.support, closed=True, fill=True, alpha=0.2, color="tab:blue"))
+        for j, name in enumerate(LEGS):
+            color = "tab:green" if view.on_ground[j] else "tab:orange"
+            ax.plot(*zip(view.hips[j][:2], view.feet[j][:2]), color=color, linewidth=2)
+            ax.plot(*view.feet[j][:2], "o", markersize=8, color=color, markerfacecolor=color if view.on_ground[j] else "white")
+            ax.annotate(name, view.feet[j][:2], textcoords="offset points", xytext=(0, 7 if view.feet[j][1] > 0 else -12),
+                        ha="center", fontsize=6)
+        ax.plot(x0, 0.0, "X", markersize=9, color="tab:green" if view.com_inside else "tab:red")
+        vetoed = " - vetoed" if run.vetoed.get(k) else ""
+        ax.set_title(f"step {k}: {run.odometry[k]:.3f} m{vetoed}", fontsize=8)
+        ax.set_xlim(x0 - 0.13, x0 + 0.13)
+        ax.set_ylim(-0.07, 0.07)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m, odom)", fontsize=7)
+        ax.tick_params(labelsize=6)
+
+    animation = FuncAnimation(fig, draw, frames=frames, repeat=False)
+    animation.save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return len(frames)
+
+
+def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, gait_window: int = 60,
+            animation_steps: int = 40) -> dict:
+    """Write learning_curve.png/.csv, gait.png, gait.gif (the last ``animation_steps`` steps,
+    0: none) and summary.json/.md for a bag; return the summary."""
     run = load_run(bag)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,6 +140,10 @@ def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, g
     last = run.last_step
     windows = [(0, min(gait_window, last)), (max(0, last - gait_window), last)]
     plot_gait_diagram(run, windows, out / "gait.png")
+    frames = 0
+    if animation_steps:
+        first = max(0, last - animation_steps + 1)
+        frames = render_animation(run, leg_states(bag, first, last), list(range(first, last + 1)), out / "gait.gif")
     result = run.summary(window)
     summary = {
         "bag": str(bag),
@@ -103,6 +156,7 @@ def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, g
         "dominant_pattern": [[name, round(share, 3)] for name, share in result.pattern],
         "tripod_gait": result.tripod,
         "messages_rejected": run.rejected,
+        "animation_frames": frames,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [f"# Run analysis: {bag}", "", f"- steps: {summary['steps']}",
@@ -112,5 +166,7 @@ def analyze(bag: "str | Path", out: "str | Path", window: "int | None" = None, g
              f"- tripod gait: {'yes' if summary['tripod_gait'] else 'no'}",
              f"- average reward per {window}-step window: " + " ".join(f"{m:.1f}" for m in summary["average_reward_per_window"]),
              "", "![learning curve](learning_curve.png)", "", "![gait diagram](gait.png)", ""]
+    if frames:
+        lines += [f"![the last {frames} steps](gait.gif)", ""]
     (out / "summary.md").write_text("\n".join(lines))
     return summary

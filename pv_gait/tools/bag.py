@@ -26,16 +26,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """``pv-gait analyze``."""
     from pv_gait.tools.analyze import analyze
 
-    summary = analyze(args.bag, args.out, args.window, args.gait_window)
+    summary = analyze(args.bag, args.out, args.window, args.gait_window, args.animation_steps)
     print((Path(args.out) / "summary.md").read_text().split("\n![")[0].strip())
-    print(f"wrote {args.out}/ (learning_curve.png, learning_curve.csv, gait.png, summary.json, summary.md); "
+    gif = f"gait.gif ({summary['animation_frames']} frames), " if summary["animation_frames"] else ""
+    print(f"wrote {args.out}/ (learning_curve.png, learning_curve.csv, gait.png, {gif}summary.json, summary.md); "
           f"tripod gait: {'yes' if summary['tripod_gait'] else 'no'}")
     return 0
 
 
 def add_parsers(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register ``bag`` and ``analyze`` on the pv-gait command line."""
-    from pv_gait.tools.args import positive_int
+    from pv_gait.tools.args import nonnegative_int, positive_int
 
     p = sub.add_parser("bag", help="inspect or recover a recorded bag")
     p.add_argument("action", choices=("info", "recover"))
@@ -48,4 +49,6 @@ def add_parsers(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> N
     a.add_argument("--out", required=True, help="output directory")
     a.add_argument("--window", type=positive_int, help="steps per averaging window (default: about 1/20 of the run)")
     a.add_argument("--gait-window", type=positive_int, default=60, help="steps shown in each gait diagram (default 60)")
+    a.add_argument("--animation-steps", type=nonnegative_int, default=40,
+                   help="last steps drawn into gait.gif, a top view of the robot (0: no animation; default 40)")
     a.set_defaults(func=cmd_analyze)

@@ -62,8 +62,8 @@ def peak_rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def bench_ros_loop(steps: int, algorithm: str, domain_id: int, log_dir: Path, record: bool = False,
-                   warmup: int = 200, robot: str = "hexapod_sim") -> dict[str, Any]:
+def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir: Path, record: bool = False,
+                   warmup: int = 200, robot: str = "hexapod_sim", composed: bool = False) -> dict[str, Any]:
     """Lockstep loop through the three node processes (and the recorder if ``record``):
     steps/s, per-step latency and the peak RSS of every node process.
 
@@ -75,7 +75,8 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: int, log_dir: Path, re
 
     config = GraphConfig(steps=steps + warmup, log_dir=log_dir, algorithm=algorithm, robot=robot,
                          domain_id=domain_id,
-                         record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0)
+                         record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0,
+                         composed=composed)
     with GraphRun(config) as graph:
         graph.follow()
         rss = {p.name: round(peak_rss_mb(p.proc.pid), 1) for p in graph.processes if p.alive}
@@ -85,7 +86,8 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: int, log_dir: Path, re
         raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
     gaps = np.diff(times)
     return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
-            "peak_rss_mb": rss, "recording": record, "robot": robot}
+            "peak_rss_mb": rss, "recording": record, "robot": robot,
+            "composed": composed}
 
 
 def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
@@ -211,16 +213,74 @@ def markdown(r: dict[str, Any]) -> str:
         lines += ["", "Target: at least 200 control steps/s."]
     if "ros_loop" in r:
         pp = r["ros_pingpong"]
-        lines += ["", "## ROS lockstep loop (three node processes)", "",
-                  f"Bare 2-process rclpy ping-pong in the same run: {pp['round_trips_per_s']:,.0f} round trips/s, "
-                  f"p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms.", "",
+        lean = r.get("ros_pingpong_lean")
+        lines += ["", "## ROS lockstep loop", "",
+                  f"Bare 2-process rclpy ping-pong in the same run (rclpy's executor on both sides): "
+                  f"{pp['round_trips_per_s']:,.0f} round trips/s, p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms"
+                  + (f"; with the echo on the lean executor {lean['round_trips_per_s']:,.0f}." if lean else "."), "",
+                  "Every case runs with markers on at 10 Hz. *composed*: robot, feature detector and learner in one "
+                  "container process (pv_gait.ros.container); otherwise one process each. *executor*: the nodes' "
+                  "executor (pv_gait.ros.lean_executor, or rclpy's SingleThreadedExecutor).", "",
                   ]
         lines += markdown_table(
-            ("case", "steps/s", "p50 ms", "p99 ms", "/ ping-pong", "peak RSS per node (MiB)"),
-            [(case, f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
+            ("case", "executor", "steps/s", "p50 ms", "p99 ms", "/ ping-pong", "peak RSS per process (MiB)"),
+            [(case, v.get("executor", "rclpy"), f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
               f"{v['steps_per_s'] / pp['round_trips_per_s']:.2f}", ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()))
-             for case, v in r["ros_loop"].items()], "lrrrrl")
+             for case, v in r["ros_loop"].items()], "llrrrrl")
     return "\n".join(lines) + "\n"
+
+
+#: The ROS configurations measured: name -> keywords of bench_ros_loop (plus ``executor``,
+#: the PV_GAIT_EXECUTOR of the node processes). Every one runs with markers on at 10 Hz.
+ROS_CASES: dict[str, dict[str, Any]] = {
+    "pv": {"algorithm": "pv"},
+    "pv_rclpy_executor": {"algorithm": "pv", "executor": "rclpy"},
+    "pv_composed": {"algorithm": "pv", "composed": True},
+    "handcoded": {"algorithm": "handcoded"},
+    "handcoded_composed": {"algorithm": "handcoded", "composed": True},
+    "pv_recording": {"algorithm": "pv", "record": True},
+    "pv_composed_recording": {"algorithm": "pv", "composed": True, "record": True},
+    "pv_mujoco": {"algorithm": "pv", "robot": "hexapod_mujoco"},
+    "pv_mujoco_composed": {"algorithm": "pv", "robot": "hexapod_mujoco", "composed": True},
+}
+
+
+def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
+    """Ping-pong (rclpy's executor on both sides: the yardstick; and with the lean executor) and
+    every ROS_CASES loop, in one run; each loop gets ``ratio_to_pingpong``."""
+    from pv_gait.ros.graph import ros_environment
+    from pv_gait.ros.node_support import EXECUTOR_ENV
+
+    env = ros_environment(domain_id)
+    os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
+    log_dir = Path(tempfile.mkdtemp(prefix="pv_gait_bench_"))
+    out: dict[str, Any] = {"ros_pingpong": bench_pingpong(steps, env, log_dir),
+                           "ros_pingpong_lean": bench_pingpong(steps, {**env, EXECUTOR_ENV: "lean"}, log_dir)}
+    pp = out["ros_pingpong"]["round_trips_per_s"]
+    print(f"ROS ({steps} lockstep steps per case; node logs in {log_dir}):")
+    print(f"  bare 2-process rclpy ping-pong: {pp:,.0f} round trips/s, p50 {out['ros_pingpong']['p50_ms']:.2f} ms, "
+          f"p99 {out['ros_pingpong']['p99_ms']:.2f} ms (echo on the lean executor: "
+          f"{out['ros_pingpong_lean']['round_trips_per_s']:,.0f})")
+    loops: dict[str, Any] = {}
+    previous = os.environ.get(EXECUTOR_ENV)
+    for case, options in ROS_CASES.items():
+        options = dict(options)
+        executor = options.pop("executor", "lean")
+        os.environ[EXECUTOR_ENV] = executor  # inherited by the node processes
+        try:
+            r = bench_ros_loop(steps, domain_id=domain_id, log_dir=log_dir / case, **options)
+        finally:
+            if previous is None:
+                del os.environ[EXECUTOR_ENV]
+            else:
+                os.environ[EXECUTOR_ENV] = previous
+        r["executor"], r["ratio_to_pingpong"] = executor, r["steps_per_s"] / pp
+        loops[case] = r
+        print(f"  {case:22s} {r['steps_per_s']:7,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
+              f"({r['ratio_to_pingpong']:.2f} of the ping-pong rate); peak RSS "
+              + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
+    out["ros_loop"] = loops
+    return out
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -243,24 +303,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
           f"{mj['random commands']['median']:,.0f} ({mj['physics_steps_per_control_step']} physics steps of "
           f"{mj['physics_seconds_per_control_step']:.2f} s per executed control step)")
     if args.ros_steps:
-        from pv_gait.ros.graph import ros_environment
-
-        env = ros_environment(args.domain_id)
-        os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
-        log_dir = Path(tempfile.mkdtemp(prefix="pv_gait_bench_"))
-        results["ros_pingpong"] = bench_pingpong(args.ros_steps, env, log_dir)
-        results["ros_loop"] = {alg: bench_ros_loop(args.ros_steps, alg, args.domain_id, log_dir / alg) for alg in ("pv", "handcoded")}
-        results["ros_loop"]["pv_recording"] = bench_ros_loop(args.ros_steps, "pv", args.domain_id, log_dir / "pv_recording", record=True)
-        results["ros_loop"]["pv_mujoco"] = bench_ros_loop(args.ros_steps, "pv", args.domain_id, log_dir / "pv_mujoco", robot="hexapod_mujoco")
-        pp = results["ros_pingpong"]
-        print(f"ROS (3 node processes, lockstep, {args.ros_steps} steps; node logs in {log_dir}):")
-        print(f"  bare 2-process rclpy ping-pong: {pp['round_trips_per_s']:,.0f} round trips/s, "
-              f"p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms")
-        for alg, r in results["ros_loop"].items():
-            print(f"  loop with {alg:9s}: {r['steps_per_s']:,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
-                  f"({r['steps_per_s'] / pp['round_trips_per_s']:.2f} of the ping-pong rate)")
-        for alg, r in results["ros_loop"].items():
-            print(f"  peak RSS ({alg}): " + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
+        results.update(bench_ros(args.ros_steps, args.domain_id))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")

@@ -7,6 +7,7 @@ of 30 bytes (the size of a feature vector), reliable QoS as in the contract.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -15,7 +16,7 @@ from rclpy.node import Node
 from std_msgs.msg import UInt8MultiArray
 
 from pv_gait.ros.contract import STEP_QOS
-from pv_gait.ros.node_support import run_node
+from pv_gait.ros.node_support import EXECUTOR_ENV, run_node
 
 PING, PONG = "/pv_gait_bench/ping", "/pv_gait_bench/pong"
 
@@ -72,8 +73,9 @@ def ping(round_trips: int, timeout: float = 60.0) -> np.ndarray:
 
 
 def main(args: "list[str] | None" = None) -> int:
-    """Echo side, ``python -m pv_gait.tools.pingpong``."""
-    return run_node(Echo, args)
+    """Echo side, ``python -m pv_gait.tools.pingpong``: rclpy's own executor unless
+    $PV_GAIT_EXECUTOR says otherwise (the yardstick is bare rclpy)."""
+    return run_node(Echo, args, executor=os.environ.get(EXECUTOR_ENV) or "rclpy")
 
 
 if __name__ == "__main__":

@@ -47,3 +47,22 @@ def load_run(bag: "str | Path") -> StepLog:
     if not found:
         raise BagError(f"{bag} holds none of the pv_gait topics")
     return run
+
+
+def leg_states(bag: "str | Path", first: int, last: int) -> dict:
+    """The robot's measured leg states (pv_gait.ros.contract.LegStates) of the steps
+    ``first``..``last`` of a bag, the first message of a step winning; unreadable ones
+    are left out."""
+    from rclpy.serialization import deserialize_message
+
+    from pv_gait.ros import contract
+
+    out: dict = {}
+    for item in read_messages(bag, {contract.JOINT_STATES}):
+        try:
+            legs = contract.parse_joint_states(deserialize_message(item.data, contract.TOPIC_TYPES[item.topic]))
+        except (contract.ContractError, ValueError, TypeError, AttributeError):
+            continue
+        if first <= legs.step <= last:
+            out.setdefault(legs.step, legs)
+    return out

@@ -1,0 +1,98 @@
+"""``pv_gait_container``: several pv_gait nodes in one process (ROS 2 composition).
+
+    pv_gait_container hexapod_sim feature_detector learner [--wait-for-subscribers N] \\
+        --ros-args --params-file config/paper.yaml -p seed:=3 -p hexapod_sim:max_steps:=5000
+
+runs the named nodes in one process, one context and one executor, as
+``rclcpp_components``' component container does for C++ nodes. The nodes, topics,
+QoS, parameters and semantics are exactly those of the separate processes: every
+message still goes through DDS (rclpy has no intra-process transport), but Fast DDS
+delivers between readers and writers of one process without a transport, and no
+step waits for another process to be scheduled. Monitors in other processes (a
+recorder, a watcher) see the same traffic.
+
+``-p name:=value`` applies to every node of the container, ``-p node:name:=value``
+to one node (rcl's node-specific rule); a parameter file may have a section per
+node. ``--wait-for-subscribers N``: the learner (which sets the lockstep loop
+going) is built only once the robot's odometry has N subscribers, so monitors
+started beside the container miss no step, as ``pv-gait bringup`` ensures for
+separate processes by starting the learner last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from typing import Callable
+
+from rclpy.executors import Executor
+from rclpy.node import Node
+
+from pv_gait.ros import contract
+from pv_gait.ros.node_support import run_nodes
+
+#: The nodes a container can hold: name -> "module:Class".
+COMPONENTS = {
+    "hexapod_sim": "hexapod_sim.sim_node:HexapodSimNode",
+    "hexapod_mujoco": "hexapod_sim.mujoco_node:HexapodMujocoNode",
+    "feature_detector": "pv_gait.ros.feature_detector_node:FeatureDetectorNode",
+    "learner": "pv_gait.ros.learner_node:LearnerNode",
+    "recorder": "pv_gait.ros.recorder_node:RecorderNode",
+}
+
+
+def component(name: str) -> Callable[[], Node]:
+    """The node class of a component name."""
+    module, cls = COMPONENTS[name].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pv_gait_container", description=__doc__.split("\n\n")[0],
+                                epilog="Everything after --ros-args goes to rcl (parameters, remapping).")
+    p.add_argument("nodes", nargs="+", choices=sorted(COMPONENTS), help="nodes to run, built in this order")
+    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="build the learner only once the robot's odometry has N subscribers (default 0)")
+    p.add_argument("--wait-timeout", type=float, default=30.0, metavar="S",
+                   help="seconds to wait for them before building the learner anyway (default 30)")
+    return p
+
+
+def wait_for_monitors(names: list[str], count: int, timeout: float) -> Callable[[int, list[Node], Executor], None]:
+    """The ``before`` hook of run_nodes for the nodes ``names``: hold the learner back until
+    ``count`` readers matched the robot's odometry (or ``timeout`` s passed, with a warning)."""
+
+    def before(k: int, nodes: list[Node], executor: Executor) -> None:
+        robot = next((n for n in nodes if hasattr(n, "pub_odom")), None)
+        if count <= 0 or names[k] != "learner" or robot is None:
+            return
+        deadline = time.monotonic() + timeout
+        while robot.pub_odom.get_subscription_count() < count and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        matched = robot.pub_odom.get_subscription_count()
+        if matched < count:
+            robot.get_logger().warning(f"{contract.ODOMETRY} has {matched} of {count} subscribers after {timeout} s; "
+                                       "starting the learner anyway")
+
+    return before
+
+
+def main(args: "list[str] | None" = None) -> int:
+    """Console script ``pv_gait_container``."""
+    argv = sys.argv[1:] if args is None else list(args)
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    try:
+        options = _parser().parse_args(own)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if len(set(options.nodes)) != len(options.nodes):
+        print("error: a node can be in a container once", file=sys.stderr)
+        return 2
+    before = wait_for_monitors(options.nodes, options.wait_for_subscribers, options.wait_timeout)
+    return run_nodes([component(n) for n in options.nodes], args, before=before)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
