@@ -51,6 +51,7 @@ setup(
             "feature_detector = pv_gait.ros.feature_detector_node:main",
             "learner = pv_gait.ros.learner_node:main",
             "recorder = pv_gait.ros.recorder_node:main",
+            "pv_gait_container = pv_gait.ros.container:main",
         ],
     },
 )

@@ -85,6 +85,13 @@ class LeanExecutor(SingleThreadedExecutor):
                                         self._context.handle)
         self._entities = {"subscription": subs, "timer": timers, "service": services, "client": clients,
                           "guard_condition": guards, "waitable": waitables}
+        ws = self._wait_set
+        # (add to the wait set, handle) of every entity, and (pointer, entity, handle) per kind: the
+        # ``handle`` properties cost a Python call each, and a spin adds some 40 entities.
+        adders = {"subscription": ws.add_subscription, "timer": ws.add_timer, "service": ws.add_service,
+                  "client": ws.add_client, "guard_condition": ws.add_guard_condition}
+        self._adds = [(adders[kind], x.handle) for kind in adders for x in self._entities[kind]]
+        self._ready = {kind: [(x.handle.pointer, x, x.handle) for x in self._entities[kind]] for kind in adders}
         self._stale = False
 
     def _spin_once_impl(self, timeout_sec: "Optional[float]" = None,
@@ -99,16 +106,8 @@ class LeanExecutor(SingleThreadedExecutor):
         ws, e = self._wait_set, self._entities
         try:
             ws.clear_entities()
-            for s in e["subscription"]:
-                ws.add_subscription(s.handle)
-            for t in e["timer"]:
-                ws.add_timer(t.handle)
-            for s in e["service"]:
-                ws.add_service(s.handle)
-            for c in e["client"]:
-                ws.add_client(c.handle)
-            for g in e["guard_condition"]:
-                ws.add_guard_condition(g.handle)
+            for add, handle in self._adds:
+                add(handle)
             waitables = e["waitable"] if time.monotonic() >= self._next_events else ()
             for w in waitables:
                 w.add_to_wait_set(ws)
@@ -128,29 +127,27 @@ class LeanExecutor(SingleThreadedExecutor):
             self._next_events = time.monotonic() + self.EVENT_PERIOD
         self._dispatch(ws, e, waitables)
 
+    def _ready_entities(self, ws: Any, kind: str) -> list:
+        """(entity, handle) of the entities of ``kind`` that the last wait found ready, in node order."""
+        ready = ws.get_ready_entities(kind)
+        return [(x, handle) for pointer, x, handle in self._ready[kind] if pointer in ready] if ready else []
+
     def _dispatch(self, ws: Any, e: dict[str, list], waitables: "list | tuple") -> None:
         """Run every callback whose entity is ready, in rclpy's order of kinds."""
-        timers = ws.get_ready_entities("timer")
-        for t in e["timer"]:
-            if t.handle.pointer in timers and t.handle.is_timer_ready():
-                self._call_timer(t)
-        subs = ws.get_ready_entities("subscription")
-        for s in e["subscription"]:
-            if s.handle.pointer in subs:
-                self._call_subscription(s)
-        services = ws.get_ready_entities("service")
-        for s in e["service"]:
-            if s.handle.pointer in services:
-                request, header = s.handle.service_take_request(s.srv_type.Request)
-                if header is not None:
-                    s.send_response(s.callback(request, s.srv_type.Response()), header)
-        guards = ws.get_ready_entities("guard_condition")
-        for g in e["guard_condition"]:
-            if g.handle.pointer in guards:
-                if g is self._guard:  # nodes or tasks were added: rebuild before the next wait
-                    self._stale = True
-                elif g.callback is not None:
-                    g.callback()
+        for t, handle in self._ready_entities(ws, "timer"):
+            if handle.is_timer_ready():
+                self._call_timer(t, handle)
+        for s, handle in self._ready_entities(ws, "subscription"):
+            self._call_subscription(s, handle)
+        for s, handle in self._ready_entities(ws, "service"):
+            request, header = handle.service_take_request(s.srv_type.Request)
+            if header is not None:
+                s.send_response(s.callback(request, s.srv_type.Response()), header)
+        for g, _ in self._ready_entities(ws, "guard_condition"):
+            if g is self._guard:  # nodes or tasks were added: rebuild before the next wait
+                self._stale = True
+            elif g.callback is not None:
+                g.callback()
         if e["client"] and ws.get_ready_entities("client"):
             self._stale = True  # responses for clients: rclpy's path resolves their futures
             super()._spin_once_impl(0)
@@ -159,15 +156,15 @@ class LeanExecutor(SingleThreadedExecutor):
                 _run_coroutine(w.execute(w.take_data()))
 
     @staticmethod
-    def _call_timer(timer: Timer) -> None:
-        timer.handle.call_timer()
+    def _call_timer(timer: Timer, handle: Any) -> None:
+        handle.call_timer()
         result = timer.callback()
         if hasattr(result, "send"):
             _run_coroutine(result)
 
     @staticmethod
-    def _call_subscription(sub: Subscription) -> None:
-        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+    def _call_subscription(sub: Subscription, handle: Any) -> None:
+        taken = handle.take_message(sub.msg_type, sub.raw)
         if taken is None:
             return
         if sub._callback_type is Subscription.CallbackType.MessageOnly:

@@ -89,22 +89,23 @@ def render_animation(run: StepLog, legs: dict, steps: list[int], path: Path, fps
     frames = [k for k in steps if k in legs and k in run.odometry]
     if not frames:
         raise BagError("no step of the animation has both joint states and odometry in the bag")
-    fig, ax = plt.subplots(figsize=(4.2, 3.2), dpi=80)
+    fig, ax = plt.subplots(figsize=(5.0, 3.4), dpi=90)
 
     def draw(k: int) -> None:
         ax.clear()
         view = scene(legs[k].alpha, legs[k].foot_force, run.odometry[k])
         x0 = view.body[0]
-        ax.add_patch(plt.Rectangle((x0 - 0.085, -0.02), 0.17, 0.04, color="0.6", alpha=0.8))
         if len(view.support) >= 3:
-            ax.add_patch(plt.Polygon(view.support, closed=True, fill=True, alpha=0.2, color="tab:blue"))
+            ax.add_patch(plt.Polygon(view.support, closed=True, alpha=0.25, color="tab:blue", zorder=0))
+        ax.add_patch(plt.Rectangle((x0 - 0.085, -0.02), 0.17, 0.04, fill=False, edgecolor="0.35", linewidth=1.5, zorder=1))
         for j, name in enumerate(LEGS):
             color = "tab:green" if view.on_ground[j] else "tab:orange"
-            ax.plot(*zip(view.hips[j][:2], view.feet[j][:2]), color=color, linewidth=2)
-            ax.plot(*view.feet[j][:2], "o", markersize=8, color=color, markerfacecolor=color if view.on_ground[j] else "white")
+            ax.plot(*zip(view.hips[j][:2], view.feet[j][:2]), color=color, linewidth=2, zorder=2)
+            ax.plot(*view.feet[j][:2], "o", markersize=8, color=color, zorder=3,
+                    markerfacecolor=color if view.on_ground[j] else "white")
             ax.annotate(name, view.feet[j][:2], textcoords="offset points", xytext=(0, 7 if view.feet[j][1] > 0 else -12),
                         ha="center", fontsize=6)
-        ax.plot(x0, 0.0, "X", markersize=9, color="tab:green" if view.com_inside else "tab:red")
+        ax.plot(x0, 0.0, "X", markersize=9, color="tab:green" if view.com_inside else "tab:red", zorder=4)
         vetoed = " - vetoed" if run.vetoed.get(k) else ""
         ax.set_title(f"step {k}: {run.odometry[k]:.3f} m{vetoed}", fontsize=8)
         ax.set_xlim(x0 - 0.13, x0 + 0.13)

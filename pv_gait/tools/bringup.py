@@ -34,9 +34,10 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     config = GraphConfig(steps=args.steps, log_dir=log_dir, seed=seed, algorithm=algorithm, params_file=params_file,
                          mode=args.mode, robot=ROBOT_NODES[args.robot], domain_id=args.domain_id,
                          record=None if args.no_record else Path(args.runs_dir) / stamp, max_restarts=args.max_restarts,
-                         stall_timeout=args.stall_timeout, progress=not args.quiet)
+                         stall_timeout=args.stall_timeout, progress=not args.quiet, composed=args.composed)
     graph = GraphRun(config)
-    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {config.robot}, "
+    layout = "one container process" if args.composed else "one process per node"
+    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {config.robot} ({layout}), "
           f"ROS_DOMAIN_ID={graph.env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
     status, followed = 0, False
     try:
@@ -73,4 +74,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
                    help="robot side: the kinematic simulator (hexapod_sim) or the MuJoCo physics bridge (hexapod_mujoco)")
     p.add_argument("--window", type=positive_int, default=1000, help="steps of the final average (default 1000)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--composed", action="store_true",
+                   help="run robot, feature detector and learner in one container process (pv_gait.ros.container): "
+                        "the same topics, about twice the lockstep rate; a crash then restarts all three")
     p.set_defaults(func=cmd_bringup)
