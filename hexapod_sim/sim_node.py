@@ -78,6 +78,7 @@ class HexapodSimNode(Node):
         self.resends = 0
         self.monitor = InputMonitor(self)
         self._pending: "int | None" = None  # realtime: latest command for the current step
+        self._out: dict[str, Any] = {}
 
         self.pub_joints = publisher(self, contract.JOINT_STATES)
         self.pub_odom = publisher(self, contract.ODOMETRY)
@@ -123,10 +124,15 @@ class HexapodSimNode(Node):
 
     def publish_state(self) -> None:
         """Publish everything the robot measures at the current step."""
-        self.pub_clock.publish(contract.clock_msg(self.step))
-        self.pub_joints.publish(contract.joint_states_msg(self.step, *self.robot.measure()))
-        self.pub_odom.publish(contract.odometry_msg(self.step, self.distance_m))
-        self.pub_stability.publish(contract.stability_msg(self.step, self.vetoed, self.episode_start))
+        out = self._out  # this node's messages, filled in again every step (publish copies them)
+        out["clock"] = contract.clock_msg(self.step, out.get("clock"))
+        out["joints"] = contract.joint_states_msg(self.step, *self.robot.measure(), out=out.get("joints"))
+        out["odom"] = contract.odometry_msg(self.step, self.distance_m, out.get("odom"))
+        out["stability"] = contract.stability_msg(self.step, self.vetoed, self.episode_start, out.get("stability"))
+        self.pub_clock.publish(out["clock"])
+        self.pub_joints.publish(out["joints"])
+        self.pub_odom.publish(out["odom"])
+        self.pub_stability.publish(out["stability"])
         self._last_publish = time.monotonic()
 
     def publish_markers(self) -> None:

@@ -258,9 +258,14 @@ def test_recorded_markers_show_the_measured_robot_and_its_support(graph_run):
         assert set(by_ns) == set(contract.MARKER_NAMESPACES)
         stamp = array.markers[0].header.stamp
         step = stamp.sec * 10 + stamp.nanosec // 100_000_000
-        feet = sorted(by_ns["feet"], key=lambda m: m.id)
-        xy = np.array([(m.pose.position.x, m.pose.position.y) for m in feet])
-        on_ground = np.array([m.pose.position.z == 0.0 for m in feet])
+        assert all(len(ms) == 1 for ms in by_ns.values())
+        feet = by_ns["feet"][0].points  # a sphere list in LEGS order
+        xy = np.array([(p.x, p.y) for p in feet])
+        on_ground = np.array([p.z == 0.0 for p in feet])
+        green = np.array([c.g > c.r for c in by_ns["feet"][0].colors])
+        np.testing.assert_array_equal(green, on_ground)  # supporting feet drawn green, the others orange
+        legs = by_ns["legs"][0].points  # a line list: hip, foot of each leg
+        np.testing.assert_allclose([(p.x, p.y) for p in legs[1::2]], xy)
         if step in joints and step in log.odometry:  # the same step's measurement
             alpha = np.array(joints[step].position[:6])
             expected_x = log.odometry[step] + (np.array(LEG_ROW) * geometry.leg_pitch

@@ -329,3 +329,24 @@ def test_bringup_restarts_every_killed_node_and_the_run_completes(tmp_path):
     bags = [p for p in runs.iterdir() if (p / "metadata.yaml").exists()]
     assert len(bags) >= 2  # the killed recorder's part (recovered) and the final one
     assert all(sum(1 for _ in read_messages(b)) > 0 for b in bags)
+
+
+def test_the_ros_benchmark_pairs_every_case_with_its_own_ping_pong(monkeypatch):
+    """`pv-gait bench`'s ROS part on two cases, short: every case has its ping-pong, its ratio
+    and its latency figures, and the composed case ran in one container process."""
+    from pv_gait.tools import bench
+
+    monkeypatch.setattr(bench, "ROS_CASES", {"handcoded": {"algorithm": "handcoded"},
+                                             "handcoded_composed": {"algorithm": "handcoded", "composed": True}})
+    out = bench.bench_ros(300, int(os.environ["ROS_DOMAIN_ID"]))
+    loops = out["ros_loop"]
+    assert set(loops) == {"handcoded", "handcoded_composed"}
+    assert len(out["ros_pingpong"]["all_round_trips_per_s"]) == 2
+    for case, r in loops.items():
+        assert r["steps"] >= 150 and 0 < r["p50_ms"] <= r["p99_ms"]
+        assert r["ratio_to_pingpong"] == pytest.approx(r["steps_per_s"] / r["pingpong_round_trips_per_s"])
+    assert set(loops["handcoded_composed"]["peak_rss_mb"]) == {"container"}
+    assert set(loops["handcoded"]["peak_rss_mb"]) == {"hexapod_sim", "feature_detector", "learner"}
+    md = bench.markdown({"machine": bench.machine(), "inprocess": {}, "steps": 1, "repeats": 1, "pv_over_qlearning": 0.0,
+                         "pv_phases_us": {}, "memory_values": {}, **out})
+    assert "| handcoded_composed | lean |" in md

@@ -126,6 +126,7 @@ STEP_PERIOD_NS = 100_000_000
 """Sim time of one control step: 0.1 s."""
 ALPHA_JOINTS = tuple(f"{leg}_alpha" for leg in LEGS)
 LIFT_JOINTS = tuple(f"{leg}_beta" for leg in LEGS)
+JOINTS = ALPHA_JOINTS + LIFT_JOINTS
 
 
 class ContractError(ValueError):
@@ -142,6 +143,14 @@ def step_stamp(step: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def _stamp(stamp: Time, step: int) -> None:
+    """Set an existing header.stamp to control step ``step`` (a reused message)."""
+    if step < 0:
+        raise ContractError(f"step must be >= 0, got {step}")
+    ns = step * STEP_PERIOD_NS
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+
+
 def stamp_step(stamp: Time) -> int:
     """Control step of a header.stamp; ContractError if it is not on the step grid."""
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
@@ -150,14 +159,16 @@ def stamp_step(stamp: Time) -> int:
     return ns // STEP_PERIOD_NS
 
 
-def clock_msg(step: int) -> Clock:
-    """/clock message of step ``step``."""
-    return Clock(clock=step_stamp(step))
+def clock_msg(step: int, out: "Clock | None" = None) -> Clock:
+    """/clock message of step ``step`` (``out``: as for joint_states_msg)."""
+    msg = out if out is not None else Clock()
+    _stamp(msg.clock, step)
+    return msg
 
 
 def _finite(values: "list[float] | np.ndarray", what: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ContractError(f"{what} contains NaN or infinity")
     return arr
 
@@ -165,6 +176,10 @@ def _finite(values: "list[float] | np.ndarray", what: str) -> np.ndarray:
 def _by_name(msg: JointState, names: tuple[str, ...], what: str) -> np.ndarray:
     """Positions of ``msg`` reordered to ``names``; every name exactly once."""
     got = list(msg.name)
+    if got == list(names):  # the usual case, the contract's own order: nothing to reorder
+        if len(msg.position) != len(got):
+            raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions")
+        return _finite(msg.position, f"{what} positions")
     if len(got) != len(set(got)):
         raise ContractError(f"{what}: duplicate names")
     if set(got) != set(names):
@@ -194,29 +209,36 @@ class LegStates:
         return self.foot_force < CONTACT_THRESHOLD
 
 
-def joint_states_msg(step: int, alpha: np.ndarray, lift: np.ndarray, foot_force: np.ndarray) -> JointState:
-    """JointState of the 12 joints: positions (rad), effort of the lift joints = foot force (N)."""
-    msg = JointState()
-    msg.header.stamp = step_stamp(step)
-    msg.header.frame_id = "base_link"
-    msg.name = list(ALPHA_JOINTS + LIFT_JOINTS)
-    msg.position = [float(v) for v in alpha] + [float(v) for v in lift]
-    msg.effort = [0.0] * N_LEGS + [float(v) for v in foot_force]
+def joint_states_msg(step: int, alpha: np.ndarray, lift: np.ndarray, foot_force: np.ndarray,
+                     out: "JointState | None" = None) -> JointState:
+    """JointState of the 12 joints: positions (rad), effort of the lift joints = foot force (N).
+
+    ``out``: a message made by this function before, filled in again (a publisher's own
+    message: publish copies it, so the next step may reuse it; saves the construction)."""
+    msg = out
+    if msg is None:
+        msg = JointState()
+        msg.header.frame_id = "base_link"
+        msg.name = list(JOINTS)
+    _stamp(msg.header.stamp, step)
+    msg.position = np.concatenate([alpha, lift]).astype(float).tolist()
+    msg.effort = [0.0] * N_LEGS + np.asarray(foot_force, dtype=float).tolist()
     return msg
 
 
 def parse_joint_states(msg: JointState) -> LegStates:
     """LegStates from a JointState; ContractError if names, lengths or values are off."""
-    names = ALPHA_JOINTS + LIFT_JOINTS
-    pos = _by_name(msg, names, "joint_states")
+    pos = _by_name(msg, JOINTS, "joint_states")
     if len(msg.effort) != len(msg.name):
         raise ContractError(f"joint_states: {len(msg.name)} names but {len(msg.effort)} efforts")
-    order = [list(msg.name).index(n) for n in names]
-    effort = _finite(msg.effort, "joint_states efforts")[order]
+    effort = _finite(msg.effort, "joint_states efforts")
+    got = list(msg.name)
+    if got != list(JOINTS):
+        effort = effort[[got.index(n) for n in JOINTS]]
     alpha, lift, force = pos[:N_LEGS], pos[N_LEGS:], effort[N_LEGS:]
-    if np.any(np.abs(alpha) > ALPHA_LIMIT * 1.5):
+    if (np.abs(alpha) > ALPHA_LIMIT * 1.5).any():
         raise ContractError(f"joint_states: swing angle out of range (|alpha| <= {1.5 * ALPHA_LIMIT} rad): {alpha.tolist()}")
-    if np.any(force < 0):
+    if (force < 0).any():
         raise ContractError("joint_states: negative foot force")
     return LegStates(stamp_step(msg.header.stamp), alpha, lift, force)
 
@@ -228,14 +250,16 @@ def model_joint_states(step: int, positions: np.ndarray, in_air: np.ndarray, geo
 
 # -- robot side: odometry and stability ---------------------------------------------------
 
-def odometry_msg(step: int, distance_m: float) -> Odometry:
-    """Body pose: x = distance walked (m) in the odom frame."""
-    msg = Odometry()
-    msg.header.stamp = step_stamp(step)
-    msg.header.frame_id = "odom"
-    msg.child_frame_id = "base_link"
+def odometry_msg(step: int, distance_m: float, out: "Odometry | None" = None) -> Odometry:
+    """Body pose: x = distance walked (m) in the odom frame (``out``: as for joint_states_msg)."""
+    msg = out
+    if msg is None:
+        msg = Odometry()
+        msg.header.frame_id = "odom"
+        msg.child_frame_id = "base_link"
+        msg.pose.pose.orientation.w = 1.0
+    _stamp(msg.header.stamp, step)
     msg.pose.pose.position.x = float(distance_m)
-    msg.pose.pose.orientation.w = 1.0
     return msg
 
 
@@ -259,18 +283,22 @@ class Stability:
     episode_start: bool  # the robot was put in a new posture: no transition into this step
 
 
-def stability_msg(step: int, vetoed: bool, episode_start: bool = False) -> DiagnosticArray:
-    """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed."""
-    status = DiagnosticStatus()
-    status.name = STABILITY_NAME
-    status.hardware_id = "hexapod"
+def stability_msg(step: int, vetoed: bool, episode_start: bool = False,
+                  out: "DiagnosticArray | None" = None) -> DiagnosticArray:
+    """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed
+    (``out``: as for joint_states_msg)."""
+    msg = out
+    if msg is None:
+        status = DiagnosticStatus(name=STABILITY_NAME, hardware_id="hexapod")
+        status.values = [KeyValue(key="step"), KeyValue(key="vetoed"), KeyValue(key="episode_start")]
+        msg = DiagnosticArray()
+        msg.status = [status]
+    status = msg.status[0]
     status.level = DiagnosticStatus.WARN if vetoed else DiagnosticStatus.OK
     status.message = "command vetoed: support unstable, not executed" if vetoed else "stable"
-    status.values = [KeyValue(key="step", value=str(step)), KeyValue(key="vetoed", value=str(vetoed).lower()),
-                     KeyValue(key="episode_start", value=str(episode_start).lower())]
-    msg = DiagnosticArray()
-    msg.header.stamp = step_stamp(step)
-    msg.status = [status]
+    for kv, value in zip(status.values, (str(step), "true" if vetoed else "false", "true" if episode_start else "false")):
+        kv.value = value
+    _stamp(msg.header.stamp, step)
     return msg
 
 
@@ -307,6 +335,9 @@ def fall_msg(step: int, action: int) -> DiagnosticArray:
 
 # -- learning side: commands and features ------------------------------------------------
 
+_LEG_BITS = 1 << np.arange(N_LEGS)
+
+
 def command_msg(step: int, action: int) -> JointState:
     """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend."""
     msg = JointState()
@@ -320,9 +351,10 @@ def command_msg(step: int, action: int) -> JointState:
 def parse_command(msg: JointState) -> tuple[int, int]:
     """(step, action) of a command; ContractError unless every leg gets exactly 0 or 1."""
     pos = _by_name(msg, LEGS, "leg_commands")
-    if not np.all((pos == 0.0) | (pos == 1.0)):
+    step = pos == 1.0
+    if not (step | (pos == 0.0)).all():
         raise ContractError(f"leg_commands: every position must be 0 (descend) or 1 (step), got {pos.tolist()}")
-    return stamp_step(msg.header.stamp), int(sum(1 << j for j in range(N_LEGS) if pos[j] == 1.0))
+    return stamp_step(msg.header.stamp), int(step @ _LEG_BITS)
 
 
 def features_msg(step: int, names: tuple[str, ...], values: np.ndarray) -> JointState:
@@ -379,22 +411,21 @@ def _point(xyz: "np.ndarray | tuple[float, float, float]") -> Point:
 
 
 def markers_msg(step: int, scene, vetoed: bool, frame: str = "odom") -> MarkerArray:
-    """The robot at ``step`` (a hexapod_sim.scene.Scene, in ``frame``) as markers:
-    body (cube), legs (hip-foot lines, green in stance, orange in swing), feet (spheres,
-    same colours), support polygon (blue closed line on the floor, its vertices = the
-    extreme supporting feet), centre of mass (sphere on the floor, green inside the
-    support, red outside) and, if the command for step - 1 was vetoed, a red text."""
-    out = MarkerArray()
+    """The robot at ``step`` (a hexapod_sim.scene.Scene, in ``frame``) as six markers:
+    body (cube), legs (a line list, hip to foot, green in stance and orange in swing,
+    per-vertex colours), feet (a sphere list in LEGS order, same colours), support
+    polygon (blue closed line on the floor, its vertices = the extreme supporting
+    feet), centre of mass (sphere on the floor, green inside the support, red
+    outside) and, if the command for step - 1 was vetoed, a red text (else DELETE)."""
     body = _marker(step, frame, "body", 0, Marker.CUBE, (0.17, 0.04, 0.015), _BODY)
     body.pose.position = _point(scene.body)
-    out.markers.append(body)
-    for j in range(len(scene.feet)):
-        color = _STANCE if scene.on_ground[j] else _SWING
-        leg = _marker(step, frame, "legs", j, Marker.LINE_STRIP, (0.004, 0.0, 0.0), color)
-        leg.points = [_point(scene.hips[j]), _point(scene.feet[j])]
-        foot = _marker(step, frame, "feet", j, Marker.SPHERE, (0.01, 0.01, 0.01), color)
-        foot.pose.position = _point(scene.feet[j])
-        out.markers += [leg, foot]
+    colors = [_STANCE if on else _SWING for on in scene.on_ground]
+    legs = _marker(step, frame, "legs", 0, Marker.LINE_LIST, (0.004, 0.0, 0.0), _STANCE)
+    legs.points = [_point(p) for hip, foot in zip(scene.hips, scene.feet) for p in (hip, foot)]
+    legs.colors = [c for c in colors for _ in (0, 1)]
+    feet = _marker(step, frame, "feet", 0, Marker.SPHERE_LIST, (0.01, 0.01, 0.01), _STANCE)
+    feet.points = [_point(p) for p in scene.feet]
+    feet.colors = colors
     support = _marker(step, frame, "support", 0, Marker.LINE_STRIP, (0.003, 0.0, 0.0), _SUPPORT)
     vertices = [(x, y, 0.0) for x, y in scene.support]
     support.points = [_point(v) for v in vertices + vertices[:1]]
@@ -404,8 +435,7 @@ def markers_msg(step: int, scene, vetoed: bool, frame: str = "odom") -> MarkerAr
     veto.pose.position = _point((scene.body[0], scene.body[1], scene.body[2] + 0.05))
     veto.text = "command vetoed"
     veto.action = Marker.ADD if vetoed else Marker.DELETE
-    out.markers += [support, com, veto]
-    return out
+    return MarkerArray(markers=[body, legs, feet, support, com, veto])
 
 
 def pose_msg(step: int, distance_m: float) -> PoseStamped:

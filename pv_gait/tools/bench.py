@@ -215,18 +215,24 @@ def markdown(r: dict[str, Any]) -> str:
         pp = r["ros_pingpong"]
         lean = r.get("ros_pingpong_lean")
         lines += ["", "## ROS lockstep loop", "",
-                  f"Bare 2-process rclpy ping-pong in the same run (rclpy's executor on both sides): "
-                  f"{pp['round_trips_per_s']:,.0f} round trips/s, p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms"
-                  + (f"; with the echo on the lean executor {lean['round_trips_per_s']:,.0f}." if lean else "."), "",
+                  f"Bare 2-process rclpy ping-pong (rclpy's executor on both sides), measured right before every "
+                  f"case: median {pp['round_trips_per_s']:,.0f} round trips/s"
+                  + (f" (min {min(pp['all_round_trips_per_s']):,.0f}, max {max(pp['all_round_trips_per_s']):,.0f})"
+                     if "all_round_trips_per_s" in pp else "")
+                  + f", p50 {pp['p50_ms']:.2f} ms, p99 {pp['p99_ms']:.2f} ms"
+                  + (f"; with the echo on the lean executor {lean['round_trips_per_s']:,.0f}." if lean else ".")
+                  + " Each case's ratio is to the ping-pong measured right before it.", "",
                   "Every case runs with markers on at 10 Hz. *composed*: robot, feature detector and learner in one "
                   "container process (pv_gait.ros.container); otherwise one process each. *executor*: the nodes' "
                   "executor (pv_gait.ros.lean_executor, or rclpy's SingleThreadedExecutor).", "",
                   ]
         lines += markdown_table(
-            ("case", "executor", "steps/s", "p50 ms", "p99 ms", "/ ping-pong", "peak RSS per process (MiB)"),
+            ("case", "executor", "steps/s", "p50 ms", "p99 ms", "ping-pong before", "/ ping-pong", "peak RSS per process (MiB)"),
             [(case, v.get("executor", "rclpy"), f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
-              f"{v['steps_per_s'] / pp['round_trips_per_s']:.2f}", ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()))
-             for case, v in r["ros_loop"].items()], "llrrrrl")
+              f"{v.get('pingpong_round_trips_per_s', pp['round_trips_per_s']):,.0f}",
+              f"{v.get('ratio_to_pingpong', v['steps_per_s'] / pp['round_trips_per_s']):.2f}",
+              ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()))
+             for case, v in r["ros_loop"].items()], "llrrrrrl")
     return "\n".join(lines) + "\n"
 
 
@@ -246,26 +252,23 @@ ROS_CASES: dict[str, dict[str, Any]] = {
 
 
 def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
-    """Ping-pong (rclpy's executor on both sides: the yardstick; and with the lean executor) and
-    every ROS_CASES loop, in one run; each loop gets ``ratio_to_pingpong``."""
+    """Every ROS_CASES loop, each right after a ping-pong of its own (rclpy's executor on both
+    sides: the yardstick), so that every ``ratio_to_pingpong`` compares two measurements taken
+    under the same load of this shared machine; plus one ping-pong with the lean executor."""
     from pv_gait.ros.graph import ros_environment
     from pv_gait.ros.node_support import EXECUTOR_ENV
 
     env = ros_environment(domain_id)
     os.environ.update({k: v for k, v in env.items() if k.startswith("ROS_")})
     log_dir = Path(tempfile.mkdtemp(prefix="pv_gait_bench_"))
-    out: dict[str, Any] = {"ros_pingpong": bench_pingpong(steps, env, log_dir),
-                           "ros_pingpong_lean": bench_pingpong(steps, {**env, EXECUTOR_ENV: "lean"}, log_dir)}
-    pp = out["ros_pingpong"]["round_trips_per_s"]
-    print(f"ROS ({steps} lockstep steps per case; node logs in {log_dir}):")
-    print(f"  bare 2-process rclpy ping-pong: {pp:,.0f} round trips/s, p50 {out['ros_pingpong']['p50_ms']:.2f} ms, "
-          f"p99 {out['ros_pingpong']['p99_ms']:.2f} ms (echo on the lean executor: "
-          f"{out['ros_pingpong_lean']['round_trips_per_s']:,.0f})")
+    print(f"ROS ({steps} lockstep steps per case, each after {steps} ping-pong round trips; logs in {log_dir}):")
     loops: dict[str, Any] = {}
+    pingpongs: list[dict[str, float]] = []
     previous = os.environ.get(EXECUTOR_ENV)
     for case, options in ROS_CASES.items():
         options = dict(options)
         executor = options.pop("executor", "lean")
+        pingpongs.append(bench_pingpong(steps, {k: v for k, v in env.items() if k != EXECUTOR_ENV}, log_dir))
         os.environ[EXECUTOR_ENV] = executor  # inherited by the node processes
         try:
             r = bench_ros_loop(steps, domain_id=domain_id, log_dir=log_dir / case, **options)
@@ -274,13 +277,19 @@ def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
                 del os.environ[EXECUTOR_ENV]
             else:
                 os.environ[EXECUTOR_ENV] = previous
-        r["executor"], r["ratio_to_pingpong"] = executor, r["steps_per_s"] / pp
+        pp = pingpongs[-1]["round_trips_per_s"]
+        r.update(executor=executor, pingpong_round_trips_per_s=pp, ratio_to_pingpong=r["steps_per_s"] / pp)
         loops[case] = r
-        print(f"  {case:22s} {r['steps_per_s']:7,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms "
-              f"({r['ratio_to_pingpong']:.2f} of the ping-pong rate); peak RSS "
+        print(f"  {case:22s} {r['steps_per_s']:7,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms; "
+              f"ping-pong before it {pp:,.0f}/s: ratio {r['ratio_to_pingpong']:.2f}; peak RSS "
               + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
-    out["ros_loop"] = loops
-    return out
+    rates = [p["round_trips_per_s"] for p in pingpongs]
+    median = {key: float(np.median([p[key] for p in pingpongs])) for key in pingpongs[0]}
+    lean = bench_pingpong(steps, {**env, EXECUTOR_ENV: "lean"}, log_dir)
+    print(f"  bare 2-process rclpy ping-pong: median {median['round_trips_per_s']:,.0f} round trips/s over the "
+          f"{len(rates)} measurements (min {min(rates):,.0f}, max {max(rates):,.0f}), p50 {median['p50_ms']:.2f} ms, "
+          f"p99 {median['p99_ms']:.2f} ms; echo on the lean executor {lean['round_trips_per_s']:,.0f}")
+    return {"ros_pingpong": {**median, "all_round_trips_per_s": rates}, "ros_pingpong_lean": lean, "ros_loop": loops}
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
