@@ -338,12 +338,15 @@ def fall_msg(step: int, action: int) -> DiagnosticArray:
 _LEG_BITS = 1 << np.arange(N_LEGS)
 
 
-def command_msg(step: int, action: int) -> JointState:
-    """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend."""
-    msg = JointState()
-    msg.header.stamp = step_stamp(step)
-    msg.header.frame_id = "base_link"
-    msg.name = list(LEGS)
+def command_msg(step: int, action: int, out: "JointState | None" = None) -> JointState:
+    """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend
+    (``out``: as for joint_states_msg)."""
+    msg = out
+    if msg is None:
+        msg = JointState()
+        msg.header.frame_id = "base_link"
+        msg.name = list(LEGS)
+    _stamp(msg.header.stamp, step)
     msg.position = [float(action >> j & 1) for j in range(N_LEGS)]
     return msg
 
@@ -357,13 +360,16 @@ def parse_command(msg: JointState) -> tuple[int, int]:
     return stamp_step(msg.header.stamp), int(step @ _LEG_BITS)
 
 
-def features_msg(step: int, names: tuple[str, ...], values: np.ndarray) -> JointState:
-    """The binary feature vector of ``step``, self-describing: name = feature names, position = 0/1."""
-    msg = JointState()
-    msg.header.stamp = step_stamp(step)
-    msg.header.frame_id = "features"
-    msg.name = list(names)
-    msg.position = [1.0 if v else 0.0 for v in values]
+def features_msg(step: int, names: tuple[str, ...], values: np.ndarray, out: "JointState | None" = None) -> JointState:
+    """The binary feature vector of ``step``, self-describing: name = feature names, position = 0/1
+    (``out``: a message of the same ``names`` made by this function, as for joint_states_msg)."""
+    msg = out
+    if msg is None:
+        msg = JointState()
+        msg.header.frame_id = "features"
+        msg.name = list(names)
+    _stamp(msg.header.stamp, step)
+    msg.position = np.asarray(values, dtype=float).tolist()
     return msg
 
 

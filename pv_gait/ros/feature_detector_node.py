@@ -51,7 +51,7 @@ class FeatureDetectorNode(Node):
             return
         self.monitor.accept()
         values = self.detector.detect(legs.in_air, legs.alpha)  # Advanced(x) iff alpha > 0
-        self._last_msg = contract.features_msg(legs.step, self.detector.names, values)
+        self._last_msg = contract.features_msg(legs.step, self.detector.names, values, out=self._last_msg)
         self.last_step = legs.step
         self.pub.publish(self._last_msg)
 

@@ -15,11 +15,12 @@ in the spinning thread -- but
   subscriptions, services, guard conditions, waitables (the order of rclpy's
   executor), taking each message directly (``take_message``) and calling the
   callback with it, without a Task;
-- looks at waitables (the QoS event handlers behind rclpy's "incompatible QoS"
-  warnings, one per publisher and subscription) at most every
-  ``EVENT_PERIOD`` s instead of on every wait: their readiness stays set until
-  taken, so a warning comes up to 0.1 s late but is never lost, and the step
-  does not pay a Python call per handler;
+- looks at services (a node's parameter services: ``ros2 param``) and
+  waitables (the QoS event handlers behind rclpy's "incompatible QoS" warnings,
+  one per publisher and subscription) at most every ``EVENT_PERIOD`` s instead
+  of on every wait: a request or an event stays ready until taken, so it is
+  answered up to 0.1 s late but never lost, and a step of the lockstep loop
+  (three waits in a container) does not pay for some 60 entities each time;
 - honours Ctrl-C / SIGTERM and ``rclpy.shutdown`` as rclpy's executor does
   (``ExternalShutdownException`` once the context is shut down).
 
@@ -53,7 +54,7 @@ def _run_coroutine(coro: Any) -> None:
 class LeanExecutor(SingleThreadedExecutor):
     """``SingleThreadedExecutor`` with a wait set built once and callbacks called directly."""
 
-    #: Seconds between two looks at the waitables (QoS events).
+    #: Seconds between two looks at the services and waitables (parameter requests, QoS events).
     EVENT_PERIOD = 0.1
 
     def __init__(self, *, context=None) -> None:
@@ -90,7 +91,8 @@ class LeanExecutor(SingleThreadedExecutor):
         # ``handle`` properties cost a Python call each, and a spin adds some 40 entities.
         adders = {"subscription": ws.add_subscription, "timer": ws.add_timer, "service": ws.add_service,
                   "client": ws.add_client, "guard_condition": ws.add_guard_condition}
-        self._adds = [(adders[kind], x.handle) for kind in adders for x in self._entities[kind]]
+        self._adds = [(adders[kind], x.handle) for kind in adders if kind != "service" for x in self._entities[kind]]
+        self._adds_slow = [(adders["service"], x.handle) for x in self._entities["service"]]
         self._ready = {kind: [(x.handle.pointer, x, x.handle) for x in self._entities[kind]] for kind in adders}
         self._stale = False
 
@@ -108,14 +110,18 @@ class LeanExecutor(SingleThreadedExecutor):
             ws.clear_entities()
             for add, handle in self._adds:
                 add(handle)
-            waitables = e["waitable"] if time.monotonic() >= self._next_events else ()
-            for w in waitables:
-                w.add_to_wait_set(ws)
+            slow = time.monotonic() >= self._next_events
+            waitables = e["waitable"] if slow else ()
+            if slow:
+                for add, handle in self._adds_slow:
+                    add(handle)
+                for w in waitables:
+                    w.add_to_wait_set(ws)
         except InvalidHandle:  # an entity was destroyed since the last rebuild
             self._stale = True
             return
         timeout_ns = timeout_sec_to_nsec(timeout_sec)
-        if not waitables and e["waitable"]:  # wake up in time for the next look at them
+        if not slow and (e["waitable"] or e["service"]):  # wake up in time for the next look at them
             until = int((self._next_events - time.monotonic()) * 1e9)
             timeout_ns = max(0, until) if timeout_ns < 0 else min(timeout_ns, max(0, until))
         ws.wait(timeout_ns)
@@ -123,23 +129,23 @@ class LeanExecutor(SingleThreadedExecutor):
             return
         if not self._context.ok():
             raise ExternalShutdownException()
-        if waitables:
+        if slow:
             self._next_events = time.monotonic() + self.EVENT_PERIOD
-        self._dispatch(ws, e, waitables)
+        self._dispatch(ws, e, slow)
 
     def _ready_entities(self, ws: Any, kind: str) -> list:
         """(entity, handle) of the entities of ``kind`` that the last wait found ready, in node order."""
         ready = ws.get_ready_entities(kind)
         return [(x, handle) for pointer, x, handle in self._ready[kind] if pointer in ready] if ready else []
 
-    def _dispatch(self, ws: Any, e: dict[str, list], waitables: "list | tuple") -> None:
+    def _dispatch(self, ws: Any, e: dict[str, list], slow: bool) -> None:
         """Run every callback whose entity is ready, in rclpy's order of kinds."""
         for t, handle in self._ready_entities(ws, "timer"):
             if handle.is_timer_ready():
                 self._call_timer(t, handle)
         for s, handle in self._ready_entities(ws, "subscription"):
             self._call_subscription(s, handle)
-        for s, handle in self._ready_entities(ws, "service"):
+        for s, handle in self._ready_entities(ws, "service") if slow else ():
             request, header = handle.service_take_request(s.srv_type.Request)
             if header is not None:
                 s.send_response(s.callback(request, s.srv_type.Response()), header)
@@ -151,7 +157,7 @@ class LeanExecutor(SingleThreadedExecutor):
         if e["client"] and ws.get_ready_entities("client"):
             self._stale = True  # responses for clients: rclpy's path resolves their futures
             super()._spin_once_impl(0)
-        for w in waitables:
+        for w in e["waitable"] if slow else ():
             if w.is_ready(ws):
                 _run_coroutine(w.execute(w.take_data()))
 

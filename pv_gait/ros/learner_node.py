@@ -83,6 +83,7 @@ class LearnerNode(Node):
         self.monitor = InputMonitor(self, extra=lambda: {
             "learned": self.learned, "step": -1 if self.last is None else self.last.step})
         self.inbox = StepLog()  # the parts of the steps not acted on yet
+        self._held: set[int] = set()  # the steps of which the inbox holds something (StepLog.steps_held, kept)
         self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
 
         self.pub = publisher(self, contract.LEG_COMMANDS)
@@ -145,9 +146,13 @@ class LearnerNode(Node):
         if self.last is not None and step < self.last.step:
             self.monitor.reject(topic, "stale step")
             return
-        held = self.inbox.steps_held()
-        if step not in held and len(held) >= self.WINDOW:
-            self.inbox.forget([min(held)])  # bounded memory: the oldest incomplete step goes
+        held = self._held
+        if step not in held:
+            if len(held) >= self.WINDOW:  # bounded memory: the oldest incomplete step goes
+                oldest = min(held)
+                self.inbox.forget([oldest])
+                held.discard(oldest)
+            held.add(step)
         add(step, value)
         self._advance(step)
 
@@ -174,6 +179,7 @@ class LearnerNode(Node):
         if last is not None and step == last.step:
             # The robot published this step again: answer again, learn nothing.
             inbox.forget([step])
+            self._held.discard(step)
             self.pub.publish(last.msg)
             return
         self.monitor.accept()
@@ -187,9 +193,11 @@ class LearnerNode(Node):
                 self.save()
         action = self.learner.act(features) if self.learning or not hasattr(self.learner, "greedy") \
             else self.learner.greedy(features)
-        msg = contract.command_msg(step, action)
+        msg = contract.command_msg(step, action, None if last is None else last.msg)  # publish copies it
         self.last = Decision(step, features, odometry, action, msg)
-        inbox.forget([k for k in inbox.steps_held() if k <= step])
+        done = [k for k in self._held if k <= step]
+        inbox.forget(done)
+        self._held.difference_update(done)
         self.pub.publish(msg)
 
 
