@@ -20,7 +20,7 @@ from typing import Any
 
 from hexapod_sim.mujoco_model import MujocoHexapod, PhysicsConfig
 from hexapod_sim.sim_node import HexapodSimNode
-from pv_gait.ros.node_support import declare, run_node
+from pv_gait.ros.node_support import Param, run_node
 
 _DEFAULTS = PhysicsConfig()
 
@@ -32,16 +32,25 @@ class HexapodMujocoNode(HexapodSimNode):
     #: realtime: physics time = wall time
     DEFAULT_RATE = 1.0 / _DEFAULTS.step_time
 
+    #: The physics parameters (declared with the others, before the robot is made).
+    PHYSICS_PARAMETERS = (
+        Param("friction", _DEFAULTS.friction, "Foot-floor sliding friction coefficient.", 0.1, 5.0),
+        Param("stability_margin", _DEFAULTS.stability_margin,
+              "Margin (mm) by which the centre of mass must lie inside the support polygon.", 0.0, 50.0),
+        Param("swing_time", _DEFAULTS.swing_time, "Seconds of physics of the swing phase.", 0.05, 5.0),
+        Param("veto", True, "Run the stability check before every command (disable only in tests)."),
+    )
+
+    @classmethod
+    def parameters(cls) -> tuple[Param, ...]:
+        """Those of hexapod_sim, plus the physics ones."""
+        return super().parameters() + cls.PHYSICS_PARAMETERS
+
     def make_robot(self, rng: Any) -> MujocoHexapod:
-        config = replace(
-            _DEFAULTS,
-            friction=declare(self, "friction", _DEFAULTS.friction, "Foot-floor sliding friction coefficient.", 0.1, 5.0),
-            stability_margin=declare(self, "stability_margin", _DEFAULTS.stability_margin,
-                                     "Margin (mm) by which the centre of mass must lie inside the support polygon.", 0.0, 50.0),
-            swing_time=declare(self, "swing_time", _DEFAULTS.swing_time, "Seconds of physics of the swing phase.", 0.05, 5.0),
-        )
-        veto = declare(self, "veto", True, "Run the stability check before every command (disable only in tests).")
-        return MujocoHexapod(rng, config, veto=veto)
+        values = {p.name: self.get_parameter(p.name).value for p in self.PHYSICS_PARAMETERS}
+        config = replace(_DEFAULTS, friction=values["friction"], stability_margin=values["stability_margin"],
+                         swing_time=values["swing_time"])
+        return MujocoHexapod(rng, config, veto=values["veto"])
 
 
 def main(args: "list[str] | None" = None) -> int:

@@ -29,7 +29,8 @@ from rclpy.node import Node
 from hexapod_sim.model import Geometry, HexapodModel
 from hexapod_sim.scene import scene
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, rng_streams, run_node, subscription
+from pv_gait.ros.node_support import (InputMonitor, Param, check_writable_file, declare_all, publisher, rng_streams,
+                                      run_node, subscription)
 
 
 class HexapodSimNode(Node):
@@ -43,25 +44,37 @@ class HexapodSimNode(Node):
     #: realtime mode: control steps per second
     DEFAULT_RATE = 10.0
 
+    @classmethod
+    def parameters(cls) -> tuple[Param, ...]:
+        """Every parameter of the node (declared by the constructor, listed by --help)."""
+        return (
+            Param("seed", 0, "Seed of the initial postures (same stream as the in-process runs).", 0, 2**31 - 1),
+            Param("mode", "lockstep", "Stepping mode.", choices=("lockstep", "realtime")),
+            Param("control_rate", cls.DEFAULT_RATE, "Control steps per second in realtime mode.", 0.01, 1000.0),
+            Param("resend_timeout", 0.5, "Lockstep: seconds without a command before the current step is published "
+                  "again.", 0.01, 60.0),
+            Param("reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9),
+            Param("max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12),
+            Param("state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none."),
+            Param("state_every", 100, "Save the state file every this many steps.", 1, 10**9),
+            Param("marker_rate", 10.0, "Markers and pose for viewers (/hexapod/markers, /hexapod/pose) per second of "
+                  "wall time, off the stepping path; 0: none.", 0.0, 100.0),
+            Param("marker_frame", "odom", "Frame of the markers: odom (the robot walks through it) or base_link (the "
+                  "robot stays put: viewers without TF).", choices=contract.MARKER_FRAMES),
+        )
+
     def make_robot(self, rng: Any) -> Any:
         """The robot model: anything with step(action) -> StepResult, reset(), measure()."""
         return HexapodModel(rng)
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **node_kwargs)
-        seed = declare(self, "seed", 0, "Seed of the initial postures (same stream as the in-process runs).", 0, 2**31 - 1)
-        self.mode = declare(self, "mode", "lockstep", "Stepping mode.", choices=("lockstep", "realtime"))
-        rate = declare(self, "control_rate", self.DEFAULT_RATE, "Control steps per second in realtime mode.", 0.01, 1000.0)
-        timeout = declare(self, "resend_timeout", 0.5, "Lockstep: seconds without a command before the current step is published again.", 0.01, 60.0)
-        self.reset_every = declare(self, "reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9)
-        self.max_steps = declare(self, "max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12)
-        state_file = declare(self, "state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none.")
-        self.state_every = declare(self, "state_every", 100, "Save the state file every this many steps.", 1, 10**9)
-        marker_rate = declare(self, "marker_rate", 10.0, "Markers and pose for viewers (/hexapod/markers, /hexapod/pose) "
-                              "per second of wall time, off the stepping path; 0: none.", 0.0, 100.0)
-        self.marker_frame = declare(self, "marker_frame", "odom", "Frame of the markers: odom (the robot walks through "
-                                    "it) or base_link (the robot stays put: viewers without TF).",
-                                    choices=contract.MARKER_FRAMES)
+        values = declare_all(self, self.parameters())
+        seed, rate, timeout, state_file = (values[k] for k in ("seed", "control_rate", "resend_timeout", "state_file"))
+        self.mode, self.reset_every, self.max_steps = values["mode"], values["reset_every"], values["max_steps"]
+        self.state_every, self.marker_frame, marker_rate = values["state_every"], values["marker_frame"], values["marker_rate"]
+        if state_file:
+            check_writable_file(state_file, "state_file")
 
         self.robot = self.make_robot(rng_streams(seed)["robot"])
         self.step = 0
@@ -86,6 +99,7 @@ class HexapodSimNode(Node):
         self.pub_clock = publisher(self, contract.CLOCK)
         self.pub_diagnostics = publisher(self, contract.DIAGNOSTICS)
         subscription(self, contract.LEG_COMMANDS, self.on_command)
+        self.monitor.expect([contract.LEG_COMMANDS], quiet=lambda: self.finished)
         if marker_rate > 0:
             self.pub_markers = publisher(self, contract.MARKERS)
             self.pub_pose = publisher(self, contract.POSE)
@@ -169,10 +183,10 @@ class HexapodSimNode(Node):
         try:
             step, action = contract.parse_command(msg)
         except contract.ContractError as exc:
-            self.monitor.reject(contract.LEG_COMMANDS, str(exc))
+            self.monitor.reject(contract.LEG_COMMANDS, exc)
             return
         if step != self.step:
-            self.monitor.reject(contract.LEG_COMMANDS, "stale or duplicate step" if step < self.step else "future step")
+            self.monitor.reject(contract.LEG_COMMANDS, "stale step" if step < self.step else "future step")
             return
         if self.finished:
             return
@@ -199,7 +213,7 @@ class HexapodSimNode(Node):
             return
         action, self._pending = self._pending, None
         if action is None:
-            self.monitor.reject(contract.LEG_COMMANDS, "no command before the control deadline (all descend)")
+            self.monitor.reject(contract.LEG_COMMANDS, "missed deadline")  # no command in time: all descend
             action = 0
         self.execute(action)
 

@@ -156,6 +156,11 @@ def test_truncated_bag_recovers_its_complete_chunks_and_reports(recorded_bag, tm
     cut = int(len(data) * fraction)
     work = tmp_path_factory.mktemp("cut")
     (work / "cut.mcap").write_bytes(data[:cut])
+    if cut < 8:  # not even the MCAP magic is left: refused, nothing written
+        with pytest.raises(BagError, match="not an MCAP file"):
+            recover(work / "cut.mcap", work / "recovered")
+        assert not (work / "recovered").exists()
+        return
     report = recover(work / "cut.mcap", work / "recovered")
     got = _messages_in_file_order(work / "recovered" / "recovered_0.mcap")
     assert got == original[: len(got)]  # a clean prefix: nothing garbled, nothing reordered
@@ -194,6 +199,51 @@ def test_unreadable_bags_give_clear_errors(tmp_path):
         list(read_messages(tmp_path / "junk.mcap"))
     with pytest.raises(BagError, match="metadata.yaml"):
         bag_info(tmp_path)
+
+
+@pytest.mark.parametrize("damage", ["cut", "flip", "metadata"])
+def test_bag_info_checks_the_file_and_reports_a_cut_or_damaged_bag_with_exit_1(recorded_bag, tmp_path, damage, capsys):
+    """`pv-gait bag info` does not trust metadata.yaml: a bag cut in the middle, with a flipped
+    byte, or whose metadata counts are wrong, is reported as such and the exit status is 1."""
+    import shutil
+
+    from pv_gait.ros.bag.rosbag import check_bag
+    from pv_gait.tools.cli import main
+
+    bag, _ = recorded_bag
+    assert check_bag(bag) == []
+    assert main(["bag", "info", str(bag)]) == 0
+    assert "the file is complete" in capsys.readouterr().out
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    mcap = copy / "roundtrip_0.mcap"
+    data = bytearray(mcap.read_bytes())
+    if damage == "cut":
+        mcap.write_bytes(bytes(data[: len(data) // 2]))
+    elif damage == "flip":
+        data[len(data) // 3] ^= 0xFF
+        mcap.write_bytes(bytes(data))
+    else:
+        meta = yaml.safe_load((copy / "metadata.yaml").read_text())
+        meta["rosbag2_bagfile_information"]["topics_with_message_count"][0]["message_count"] += 1
+        (copy / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    problems = check_bag(copy)
+    assert problems
+    assert main(["bag", "info", str(copy)]) == 1
+    out = capsys.readouterr()
+    assert "NOT complete" in out.out and out.err.count("pv-gait bag info:") == len(problems)
+
+
+def test_recover_refuses_a_file_that_is_not_an_mcap_bag(tmp_path, capsys):
+    from pv_gait.tools.cli import main
+
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(np.random.default_rng(0).bytes(5000))
+    with pytest.raises(BagError, match="not an MCAP file"):
+        recover(junk, tmp_path / "out")
+    assert main(["bag", "recover", str(junk), "--out", str(tmp_path / "out")]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 # -- a real lockstep run, recorded --------------------------------------------------------
@@ -322,6 +372,43 @@ def test_replay_republishes_the_same_sequence_at_the_requested_rate(graph_run):
     assert took == pytest.approx(span / 2.0, rel=0.25, abs=0.05)  # rate 2 within 25 %
 
 
+def test_replay_under_its_namespace_leaves_the_recorded_topics_alone(graph_run, tmp_path):
+    """The CLI's default namespace /replay: the messages arrive under /replay/..., none on
+    the recorded names (a live graph on the domain is not disturbed); --rate nan is refused."""
+    import subprocess
+    import sys
+
+    from pv_gait.ros.bag.rosbag import BagWriter
+
+    bag, _ = graph_run
+    short = tmp_path / "short"
+    writer = BagWriter(short)
+    for m in [m for m in read_messages(bag, {contract.ODOMETRY})][:50]:
+        if contract.ODOMETRY not in writer.topics:
+            writer.add_topic(contract.ODOMETRY, "nav_msgs/msg/Odometry", yaml.safe_dump([{"history": "keep_last",
+                             "depth": 1000, "reliability": "reliable", "durability": "volatile"}]))
+        writer.write(m.topic, m.data, m.log_time_ns)
+    writer.close()
+    ros = RosHarness()
+    moved, original = [], []
+    ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], "/replay" + contract.ODOMETRY,
+                                  moved.append, contract.reader_qos(contract.ODOMETRY))
+    subscription(ros.probe, contract.ODOMETRY, original.append)
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", "replay", str(short), "--rate", "20",
+           "--domain-id", os.environ["ROS_DOMAIN_ID"]]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ros.spin_until(lambda: len(moved) >= 50 or proc.poll() is not None, 60, "replayed odometry under /replay")
+        ros.spin_for(0.3)
+    finally:
+        out, err = proc.communicate(timeout=30)
+        ros.close()
+    assert len(moved) == 50 and not original, err
+    assert "under /replay/..." in out
+    bad = subprocess.run(cmd[:4] + [str(short), "--rate", "nan"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "positive, finite" in bad.stderr
+
+
 def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph_run):
     from pv_gait.ros.bag.replay import replay
     from pv_gait.ros.feature_detector_node import FeatureDetectorNode
@@ -397,6 +484,11 @@ def test_fuzzed_bags_give_a_clear_error_or_a_clean_prefix(recorded_bag, tmp_path
         list(read_messages(work / "f.mcap"))
     except BagError as exc:
         assert "f.mcap" in str(exc)
+    if not blob.startswith(b"\x89MCAP0\r\n"):  # not an MCAP file at all: refused, nothing written
+        with pytest.raises(BagError, match="not an MCAP file"):
+            recover(work / "f.mcap", work / "out")
+        assert not (work / "out").exists()
+        return
     report = recover(work / "f.mcap", work / "out")  # never raises on damage: it reports
     original = _messages_in_file_order(bag / "roundtrip_0.mcap")
     got = _messages_in_file_order(work / "out" / "out_0.mcap")

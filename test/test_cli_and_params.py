@@ -77,3 +77,114 @@ def test_soak_smoke_reports_memory_and_view_cap(capsys):
     assert main(["soak", "--steps", "4000", "--chunk", "1000"]) in (0, 1)
     out = capsys.readouterr().out
     assert "RSS" in out and "views within the cap: True" in out
+
+
+# -- node parameters: one list per node, its --help, docs/interfaces.md, refusals -------------------
+
+NODE_SCRIPTS = ("hexapod_sim", "hexapod_mujoco", "feature_detector", "learner", "recorder")
+
+
+def _node(script: str, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    """A node executable of the venv, run to its exit."""
+    return subprocess.run([str(Path(sys.executable).parent / script), *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_known_parameter_names_are_exactly_those_the_nodes_declare():
+    from pv_gait.ros.container import COMPONENTS, component
+    from pv_gait.ros.node_support import KNOWN_PARAMETERS
+
+    assert KNOWN_PARAMETERS == {p.name for name in COMPONENTS for p in component(name).parameters()}
+
+
+def test_docs_interfaces_lists_every_parameter_as_the_nodes_declare_them():
+    from pv_gait.tools.paramdoc import with_tables
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "interfaces.md"
+    assert with_tables(doc.read_text()) == doc.read_text(), "run: pv-gait params-doc --write"
+
+
+@pytest.mark.ros
+def test_node_help_lists_every_parameter_with_type_default_and_range_and_survives_a_closed_pipe():
+    from pv_gait.ros.container import component
+
+    for script in NODE_SCRIPTS:
+        out = _node(script, "--help")
+        assert out.returncode == 0 and not out.stderr, out.stderr
+        rows = {line.split()[0]: line for line in out.stdout.splitlines()[1:] if line.startswith("  ") and len(line.split()) > 3}
+        for p in component(script).parameters():
+            assert p.name in rows, (script, p.name)
+            assert p.type_name in rows[p.name] and p.default_text in rows[p.name] and p.range_text in rows[p.name]
+    piped = subprocess.run(f"{Path(sys.executable).parent / 'learner'} --help | head -1", shell=True, capture_output=True,
+                           text=True, timeout=30)
+    assert piped.stdout.startswith("usage: learner") and "Traceback" not in piped.stderr and "BrokenPipe" not in piped.stderr
+
+
+@pytest.mark.ros
+def test_the_descriptors_a_running_node_declares_are_its_listed_parameters():
+    """What --help and the docs show is what the node declares: names, types, ranges."""
+    from rcl_interfaces.msg import ParameterType
+    from ros_harness import RosHarness
+
+    from pv_gait.ros.feature_detector_node import FeatureDetectorNode
+
+    ros = RosHarness()
+    try:
+        node = ros.add(FeatureDetectorNode)
+        types = {"bool": ParameterType.PARAMETER_BOOL, "integer": ParameterType.PARAMETER_INTEGER,
+                 "double": ParameterType.PARAMETER_DOUBLE, "string": ParameterType.PARAMETER_STRING}
+        for p in FeatureDetectorNode.parameters():
+            descriptor = node.describe_parameter(p.name)
+            assert descriptor.type == types[p.type_name] and descriptor.description.startswith(p.description)
+            assert node.get_parameter(p.name).value == p.default
+            ranges = list(descriptor.integer_range) + list(descriptor.floating_point_range)
+            assert [(r.from_value, r.to_value) for r in ranges] == [(p.low, p.high)]
+    finally:
+        ros.close()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("script, args, message", [
+    ("feature_detector", ["--ros-args", "--params-file", "/nonexistent/p.yaml"], "--params-file /nonexistent/p.yaml"),
+    ("learner", ["--ros-args", "--params-file", "BAD_YAML"], "not valid YAML"),
+    ("hexapod_sim", ["--ros-args", "--params-file", "NOT_ROS"], "not a ROS 2 parameter file"),
+    ("feature_detector", ["--ros-args", "-p", "nosuchparam:=3"], "unknown parameter(s) nosuchparam"),
+    ("hexapod_sim", ["--ros-args", "-p", "control_rate:=fast"], "invalid parameter"),
+    ("recorder", ["--ros-args", "-p", "output:=/nonexistent/dir/bag"], "directory /nonexistent/dir does not exist"),
+    ("hexapod_sim", ["--ros-args", "-p", "state_file:=/nonexistent/x.state"], "directory /nonexistent does not exist"),
+    ("learner", ["--ros-args", "-p", "checkpoint:=/nonexistent/sub/c.npz"], "directory /nonexistent/sub does not exist"),
+])
+def test_a_node_refuses_a_bad_file_path_or_parameter_in_one_line_with_exit_2(tmp_path, script, args, message):
+    (tmp_path / "bad.yaml").write_text("a: [\n")
+    (tmp_path / "notros.yaml").write_text("seed: 3\n")
+    args = [{"BAD_YAML": str(tmp_path / "bad.yaml"), "NOT_ROS": str(tmp_path / "notros.yaml")}.get(a, a) for a in args]
+    out = _node(script, *args)
+    assert out.returncode == 2, out.stdout + out.stderr
+    errors = [line for line in out.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0], out.stderr
+    assert "Traceback" not in out.stderr
+    assert not Path("/nonexistent").exists()
+
+
+@pytest.mark.ros
+def test_an_integer_is_accepted_for_a_double_parameter(tmp_path):
+    from ros_harness import RosHarness
+    from rclpy.parameter import Parameter
+
+    from hexapod_sim.sim_node import HexapodSimNode
+
+    ros = RosHarness()
+    try:
+        node = ros.add(HexapodSimNode, parameter_overrides=[Parameter("control_rate", Parameter.Type.INTEGER, 10),
+                                                           Parameter("mode", Parameter.Type.STRING, "realtime")])
+        value = node.get_parameter("control_rate").value
+        assert value == 10.0 and isinstance(value, float)
+    finally:
+        ros.close()
+
+
+def test_bringup_refuses_a_step_count_the_robot_cannot_take(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--steps", "99999999999999999999",
+                          "--runs-dir", str(tmp_path / "runs")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "1..10^12" in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "runs").exists()

@@ -42,7 +42,7 @@ def test_every_adversarial_input_is_refused_by_the_contract_parser_of_its_consum
 
 
 def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_only_what_checkpoints_allow(tmp_path):
-    proc = _pv_gait(["fault", "--steps", "4000", "--inject-at", "400", "--checkpoint-every", "200", "--repeats", "3",
+    proc = _pv_gait(["fault", "--steps", "6000", "--inject-at", "400", "--checkpoint-every", "200", "--repeats", "3",
                      "--log-dir", str(tmp_path / "logs"), "--runs-dir", str(tmp_path / "runs")], tmp_path, 300)
     out = proc.stdout
     assert proc.returncode == 0, out + proc.stderr[-3000:]

@@ -163,7 +163,7 @@ def test_bridge_realtime_mode_executes_at_its_rate_and_all_descend_without_comma
     ros.spin_for(1.5)
     rate = (node.step - start) / (time.monotonic() - t0)
     assert 4.0 <= rate <= 11.0  # paced by the timer (each step's physics takes a few ms)
-    assert node.monitor.rejected and all("control deadline" in k for k in node.monitor.rejected)
+    assert node.monitor.rejected and all(k.endswith("missed deadline") for k in node.monitor.rejected)
     assert node.falls == 0
 
 

@@ -350,3 +350,36 @@ def test_the_ros_benchmark_pairs_every_case_with_its_own_ping_pong(monkeypatch):
     md = bench.markdown({"machine": bench.machine(), "inprocess": {}, "steps": 1, "repeats": 1, "pv_over_qlearning": 0.0,
                          "pv_phases_us": {}, "memory_values": {}, **out})
     assert "| handcoded_composed | lean |" in md
+
+
+def test_the_readme_three_terminal_example_runs_as_written(tmp_path):
+    """README: hexapod_sim with the paper's file, feature_detector with K = 6, learner with
+    Q-learning (configured for 24 features): the learner adapts to the detector's 30
+    features before it has learned anything, and the graph walks on."""
+    import re
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    lines = [line.split("#")[0].split() for line in readme.splitlines()
+             if re.match(r"\.venv/bin/(hexapod_sim|feature_detector|learner) ", line)][:3]  # the first of each
+    assert [cmd[0] for cmd in lines] == [".venv/bin/hexapod_sim", ".venv/bin/feature_detector", ".venv/bin/learner"]
+    env = ros_environment(int(os.environ["ROS_DOMAIN_ID"]))
+    root = Path(__file__).resolve().parents[1]
+    procs = [NodeProcess(cmd[0].rsplit("/", 1)[1], [str(Path(sys.executable).parent / cmd[0].rsplit("/", 1)[1]), *cmd[1:]],
+                         env, tmp_path / f"{k}.log") for k, cmd in enumerate(lines)]
+    ros = RosHarness()
+    log = StepLog()
+    subscription(ros.probe, contract.ODOMETRY, lambda m: log.add_odometry(*contract.parse_odometry(m)))
+    cwd = os.getcwd()
+    try:
+        os.chdir(root)  # the README's paths are relative to the checkout
+        for proc in procs:
+            proc.start()
+        ros.spin_until(lambda: log.last_step >= 300, 120, f"300 steps (at {log.last_step})")
+    finally:
+        os.chdir(cwd)
+        for proc in reversed(procs):
+            proc.stop()
+        ros.close()
+    learner_log = (tmp_path / "2.log").read_text()
+    assert "publishes 30 features (K = 6 irrelevant)" in learner_log and "adapting" in learner_log
+    assert "layout does not match" not in learner_log

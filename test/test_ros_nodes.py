@@ -148,6 +148,24 @@ def test_learner_acts_learns_minus_50_for_a_veto_and_never_learns_a_step_twice(r
     ros.publish(contract.FEATURES, wrong)
     ros.spin_for(0.3)
     assert len(commands) == 4 and any("layout" in k for k in node.monitor.rejected)
+    assert node.names == feature_names(0) and node.learner.n_features == 24  # it had learned: no adapting
+    assert node._refused_layouts == {feature_names(1)}  # reported once, naming both layouts
+
+
+def test_a_learner_that_learned_nothing_adapts_to_the_detectors_layout(ros):
+    """The same learner as one configured for K = 2 from the start: same seed, same stream."""
+    from pv_gait.core.learners import make_learner
+
+    commands = ros.record(contract.LEG_COMMANDS)
+    node = ros.add(LearnerNode, parameter_overrides=params(seed=5))
+    f0 = FeatureDetector(np.random.default_rng(0), n_irrelevant=2).detect(np.zeros(6, bool), np.full(6, -10.0))
+    ros.publish(contract.ODOMETRY, contract.odometry_msg(0, 0.0))
+    ros.publish(contract.STABILITY, contract.stability_msg(0, False, True))
+    ros.publish(contract.FEATURES, contract.features_msg(0, feature_names(2), f0))
+    ros.spin_until(lambda: len(commands) >= 1, what="command 0")
+    assert node.names == feature_names(2) and node.learner.n_features == 26 and not node.monitor.rejected
+    fresh = make_learner("pv", 2, spawn_rngs(5)["learner"])
+    assert contract.parse_command(commands[0])[1] == fresh.act(f0)
 
 
 def test_learner_with_the_handcoded_rule_sends_its_commands(ros):
@@ -184,3 +202,38 @@ def test_realtime_simulator_keeps_its_rate_and_executes_the_latest_command_or_al
     advances = [b[1] - a[1] for a, b in zip(distances, distances[1:]) if a[0] >= t0]
     assert sim.executed - start >= 14  # the rate holds with a controller too
     assert max(advances) == pytest.approx(0.05)  # the tripod gait's 50 mm steps were executed
+
+
+def test_the_diagnostics_stay_the_same_size_under_10000_different_rejections(ros):
+    """A bridge stamping with the wall clock (every stamp different, none on the step grid):
+    the learner counts them all under one category, with the last offending message, and
+    its /diagnostics status does not grow."""
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node = ros.add(LearnerNode, parameter_overrides=params(algorithm="handcoded"))
+    statuses: list = []
+    ros.probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS,
+                                  lambda m: statuses.extend(s for s in m.status if s.name == "learner: inputs"), 100)
+    ros.spin_until(lambda: statuses, 10.0, "the learner's first status")
+    msg = contract.odometry_msg(0, 0.0)
+
+    def burst(first: int, count: int) -> None:
+        for k in range(first, first + count):
+            msg.header.stamp = Time(sec=k, nanosec=1 + k % 999_999)  # off the step grid, every one different
+            node.on_odometry(msg)  # the subscription's own handler, called directly: no DDS losses in the count
+
+    burst(0, 100)
+    node.monitor.publish()
+    ros.spin_for(0.3)
+    small = statuses[-1]
+    burst(100, 9900)
+    node.monitor.publish()
+    ros.spin_for(0.3)
+    large = statuses[-1]
+    assert node.monitor.rejected == {f"{contract.ODOMETRY}: stamp": 10000}
+    values = {kv.key: kv.value for kv in large.values}
+    assert values[f"{contract.ODOMETRY}: stamp"] == "10000" and values["rejected"] == "10000"
+    assert "9999.000" in values[f"{contract.ODOMETRY}: stamp (last)"]  # the last offender, for the operator
+    assert len(large.values) == len(small.values)
+    assert sum(len(kv.key) + len(kv.value) for kv in large.values) < 1000

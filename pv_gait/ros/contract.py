@@ -129,8 +129,21 @@ LIFT_JOINTS = tuple(f"{leg}_beta" for leg in LEGS)
 JOINTS = ALPHA_JOINTS + LIFT_JOINTS
 
 
+#: What can be wrong with a message, one word each: the categories under which nodes count
+#: and report rejected inputs (/diagnostics), so that the report has a fixed size however
+#: many different bad values arrive.
+REJECTION_CATEGORIES = ("stamp", "not finite", "names", "lengths", "out of range", "values", "layout",
+                        "stability format")
+
+
 class ContractError(ValueError):
-    """A message that does not satisfy the contract."""
+    """A message that does not satisfy the contract; ``category`` is one of REJECTION_CATEGORIES."""
+
+    def __init__(self, message: str, category: str = "values") -> None:
+        super().__init__(message)
+        if category not in REJECTION_CATEGORIES:
+            raise ValueError(f"unknown rejection category {category!r}")
+        self.category = category
 
 
 # -- step stamps ---------------------------------------------------------------------
@@ -138,7 +151,7 @@ class ContractError(ValueError):
 def step_stamp(step: int) -> Time:
     """header.stamp of control step ``step``."""
     if step < 0:
-        raise ContractError(f"step must be >= 0, got {step}")
+        raise ContractError(f"step must be >= 0, got {step}", "stamp")
     ns = step * STEP_PERIOD_NS
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -146,7 +159,7 @@ def step_stamp(step: int) -> Time:
 def _stamp(stamp: Time, step: int) -> None:
     """Set an existing header.stamp to control step ``step`` (a reused message)."""
     if step < 0:
-        raise ContractError(f"step must be >= 0, got {step}")
+        raise ContractError(f"step must be >= 0, got {step}", "stamp")
     ns = step * STEP_PERIOD_NS
     stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
 
@@ -155,7 +168,8 @@ def stamp_step(stamp: Time) -> int:
     """Control step of a header.stamp; ContractError if it is not on the step grid."""
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
     if stamp.sec < 0 or ns % STEP_PERIOD_NS:
-        raise ContractError(f"stamp {stamp.sec}.{stamp.nanosec:09d} is not a multiple of the step period")
+        raise ContractError(f"stamp {stamp.sec}.{stamp.nanosec:09d} is not a multiple of the step period",
+                            "stamp")
     return ns // STEP_PERIOD_NS
 
 
@@ -169,7 +183,7 @@ def clock_msg(step: int, out: "Clock | None" = None) -> Clock:
 def _finite(values: "list[float] | np.ndarray", what: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
     if not np.isfinite(arr).all():
-        raise ContractError(f"{what} contains NaN or infinity")
+        raise ContractError(f"{what} contains NaN or infinity", "not finite")
     return arr
 
 
@@ -178,15 +192,15 @@ def _by_name(msg: JointState, names: tuple[str, ...], what: str) -> np.ndarray:
     got = list(msg.name)
     if got == list(names):  # the usual case, the contract's own order: nothing to reorder
         if len(msg.position) != len(got):
-            raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions")
+            raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions", "lengths")
         return _finite(msg.position, f"{what} positions")
     if len(got) != len(set(got)):
-        raise ContractError(f"{what}: duplicate names")
+        raise ContractError(f"{what}: duplicate names", "names")
     if set(got) != set(names):
         missing, unknown = sorted(set(names) - set(got)), sorted(set(got) - set(names))
-        raise ContractError(f"{what}: missing names {missing}, unknown names {unknown}")
+        raise ContractError(f"{what}: missing names {missing}, unknown names {unknown}", "names")
     if len(msg.position) != len(got):
-        raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions")
+        raise ContractError(f"{what}: {len(got)} names but {len(msg.position)} positions", "lengths")
     pos = _finite(msg.position, f"{what} positions")
     order = [got.index(n) for n in names]
     return pos[order]
@@ -230,16 +244,17 @@ def parse_joint_states(msg: JointState) -> LegStates:
     """LegStates from a JointState; ContractError if names, lengths or values are off."""
     pos = _by_name(msg, JOINTS, "joint_states")
     if len(msg.effort) != len(msg.name):
-        raise ContractError(f"joint_states: {len(msg.name)} names but {len(msg.effort)} efforts")
+        raise ContractError(f"joint_states: {len(msg.name)} names but {len(msg.effort)} efforts", "lengths")
     effort = _finite(msg.effort, "joint_states efforts")
     got = list(msg.name)
     if got != list(JOINTS):
         effort = effort[[got.index(n) for n in JOINTS]]
     alpha, lift, force = pos[:N_LEGS], pos[N_LEGS:], effort[N_LEGS:]
     if (np.abs(alpha) > ALPHA_LIMIT * 1.5).any():
-        raise ContractError(f"joint_states: swing angle out of range (|alpha| <= {1.5 * ALPHA_LIMIT} rad): {alpha.tolist()}")
+        raise ContractError(f"joint_states: swing angle out of range (|alpha| <= {1.5 * ALPHA_LIMIT} rad): "
+                            f"{alpha.tolist()}", "out of range")
     if (force < 0).any():
-        raise ContractError("joint_states: negative foot force")
+        raise ContractError("joint_states: negative foot force", "out of range")
     return LegStates(stamp_step(msg.header.stamp), alpha, lift, force)
 
 
@@ -267,7 +282,7 @@ def parse_odometry(msg: Odometry) -> tuple[int, float]:
     """(step, distance walked in m)."""
     x = msg.pose.pose.position.x
     if not math.isfinite(x):
-        raise ContractError("odometry: position is NaN or infinite")
+        raise ContractError("odometry: position is NaN or infinite", "not finite")
     return stamp_step(msg.header.stamp), float(x)
 
 
@@ -306,16 +321,19 @@ def parse_stability(msg: DiagnosticArray) -> Stability:
     """Stability from a DiagnosticArray with the stability status."""
     statuses = [s for s in msg.status if s.name == STABILITY_NAME]
     if len(statuses) != 1:
-        raise ContractError(f"stability: expected one status named {STABILITY_NAME!r}, got {len(statuses)}")
+        raise ContractError(f"stability: expected one status named {STABILITY_NAME!r}, got {len(statuses)}",
+                            "stability format")
     values = {kv.key: kv.value for kv in statuses[0].values}
     step = stamp_step(msg.header.stamp)
     flags = {}
     for key in ("vetoed", "episode_start"):
         if values.get(key) not in ("true", "false"):
-            raise ContractError(f"stability: value {key!r} must be 'true' or 'false', got {values.get(key)!r}")
+            raise ContractError(f"stability: value {key!r} must be 'true' or 'false', got {values.get(key)!r}",
+                                "stability format")
         flags[key] = values[key] == "true"
     if values.get("step") != str(step):
-        raise ContractError(f"stability: value 'step' {values.get('step')!r} disagrees with the stamp (step {step})")
+        raise ContractError(f"stability: value 'step' {values.get('step')!r} disagrees with the stamp (step {step})",
+                            "stability format")
     return Stability(step, flags["vetoed"], flags["episode_start"])
 
 
@@ -356,7 +374,8 @@ def parse_command(msg: JointState) -> tuple[int, int]:
     pos = _by_name(msg, LEGS, "leg_commands")
     step = pos == 1.0
     if not (step | (pos == 0.0)).all():
-        raise ContractError(f"leg_commands: every position must be 0 (descend) or 1 (step), got {pos.tolist()}")
+        raise ContractError(f"leg_commands: every position must be 0 (descend) or 1 (step), got {pos.tolist()}",
+                            "values")
     return stamp_step(msg.header.stamp), int(step @ _LEG_BITS)
 
 
@@ -378,10 +397,11 @@ def parse_features(msg: JointState, names: tuple[str, ...]) -> tuple[int, np.nda
     if tuple(msg.name) != tuple(names):
         raise ContractError(f"features: layout does not match the learner's {len(names)} features "
                             f"(got {len(msg.name)} names, first difference at "
-                            f"{next((k for k, (a, b) in enumerate(zip(msg.name, names)) if a != b), min(len(msg.name), len(names)))})")
+                            f"{next((k for k, (a, b) in enumerate(zip(msg.name, names)) if a != b), min(len(msg.name), len(names)))})",
+                            "layout")
     pos = _finite(msg.position, "features")
     if len(pos) != len(names) or not np.all((pos == 0.0) | (pos == 1.0)):
-        raise ContractError("features: values must be 0 or 1, one per name")
+        raise ContractError("features: values must be 0 or 1, one per name", "values")
     return stamp_step(msg.header.stamp), pos == 1.0
 
 

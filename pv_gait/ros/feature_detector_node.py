@@ -17,7 +17,7 @@ from rclpy.node import Node
 from pv_gait.core.features import FeatureDetector
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
+from pv_gait.ros.node_support import InputMonitor, Param, declare_all, publisher, run_node, subscription
 
 
 class FeatureDetectorNode(Node):
@@ -25,23 +25,29 @@ class FeatureDetectorNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("feature_detector", **node_kwargs)
-        seed = declare(self, "seed", 0, "Seed of the irrelevant features (same stream as the in-process runs).", 0, 2**31 - 1)
-        k = declare(self, "n_irrelevant", 0, "Number K of irrelevant random features appended to the 24.", 0, 100000)
-        rate = declare(self, "irrelevant_rate", 0.5, "Probability that an irrelevant feature is active.", 0.0, 1.0)
+        seed, k, rate = declare_all(self, self.parameters()).values()
         self.detector = FeatureDetector(spawn_rngs(seed)["features"], k, rate)
         self.monitor = InputMonitor(self)
         self.last_step = -1
         self._last_msg = None
         self.pub = publisher(self, contract.FEATURES)
         subscription(self, contract.JOINT_STATES, self.on_joint_states)
+        self.monitor.expect([contract.JOINT_STATES])
         self.get_logger().info(f"feature_detector ready: {self.detector.n_features} features (K = {k})")
+
+    @classmethod
+    def parameters(cls) -> tuple[Param, ...]:
+        """Every parameter of the node (declared by the constructor, listed by --help)."""
+        return (Param("seed", 0, "Seed of the irrelevant features (same stream as the in-process runs).", 0, 2**31 - 1),
+                Param("n_irrelevant", 0, "Number K of irrelevant random features appended to the 24.", 0, 100000),
+                Param("irrelevant_rate", 0.5, "Probability that an irrelevant feature is active.", 0.0, 1.0))
 
     def on_joint_states(self, msg) -> None:
         """Publish the features of the step these joint states belong to."""
         try:
             legs = contract.parse_joint_states(msg)
         except contract.ContractError as exc:
-            self.monitor.reject(contract.JOINT_STATES, str(exc))
+            self.monitor.reject(contract.JOINT_STATES, exc)
             return
         if legs.step == self.last_step and self._last_msg is not None:
             self.pub.publish(self._last_msg)  # a re-send: same features, no new draws

@@ -272,12 +272,17 @@ class GraphRun:
     shuts the watcher down. ``codes`` holds the exit status of each node afterwards.
     """
 
+    #: Seconds follow() waits at the end for the command of the last executed step.
+    COMMAND_GRACE = 2.0
+
     def __init__(self, config: GraphConfig, hook: "WatchHook | None" = None) -> None:
         self.config = config
         self.hook = hook
         self.env = ros_environment(config.domain_id)
         params_file = config.params_file if config.params_file is not None else config_dir() / "paper.yaml"
         config.log_dir.mkdir(parents=True, exist_ok=True)
+        if config.record is not None:  # the recorder creates the bag directory itself, not its parents
+            config.record.parent.mkdir(parents=True, exist_ok=True)
         self.processes = graph_processes(params_file, config.seed, config.algorithm, config.steps, config.mode, self.env,
                                          config.log_dir, config.record, robot=config.robot, learner=config.learner,
                                          composed=config.composed)
@@ -414,6 +419,11 @@ class GraphRun:
                         self.restart(proc)
                 if time.monotonic() - last_change > timeout:
                     raise RuntimeError(f"no progress for {timeout} s at step {log.last_step}")
+            # The commands reach the watcher on a reader of their own (transient local: all of
+            # them, however late it matched the learner); give the last ones a moment to come in.
+            deadline = time.monotonic() + self.COMMAND_GRACE
+            while steps - 1 not in log.actions and time.monotonic() < deadline:
+                self.spin_once()
         except KeyboardInterrupt:
             print("\ninterrupted", file=sys.stderr)
         finally:

@@ -34,7 +34,7 @@ from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.steplog import StepLog
 from pv_gait.core.task import reward_from_odometry
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, declare, publisher, run_node, subscription
+from pv_gait.ros.node_support import InputMonitor, Param, check_writable_file, declare_all, publisher, run_node, subscription
 
 
 @dataclass
@@ -57,25 +57,21 @@ class LearnerNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("learner", **node_kwargs)
         # The robot side owns the postures and the feature detector the random features.
-        values = {name: declare(self, name, spec.default, spec.description, spec.low, spec.high, spec.choices)
-                  for name, spec in parameter_specs().items() if name not in ("reset_every", "irrelevant_rate")}
+        values = declare_all(self, self.parameters())
+        own = {name: values.pop(name) for name in ("checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag")}
         params = params_from_dict(values)
-        checkpoint = declare(self, "checkpoint", "", "Checkpoint file (.npz) to save to and resume from; empty: none.")
-        self.checkpoint_every = declare(self, "checkpoint_every", 1000,
-                                        "Save the checkpoint every this many learned transitions (0: only at shutdown).", 0, 10**9)
-        resume = declare(self, "resume", False, "Start from the checkpoint if the file exists.")
-        self.learning = declare(self, "learn", True, "Learn from every transition; false: act greedily on what was learned "
-                                "(a loaded checkpoint), learning nothing.")
-        self.checkpoint = Path(checkpoint) if checkpoint else None
+        checkpoint, self.checkpoint_every, resume, self.learning = (own[k] for k in ("checkpoint", "checkpoint_every",
+                                                                                      "resume", "learn"))
+        self.checkpoint = check_writable_file(checkpoint, "checkpoint") if checkpoint else None
         self.algorithm = params.algorithm
-        self.names = feature_names(params.task.n_irrelevant)
-        self.learner = make_learner(params.algorithm, params.task.n_irrelevant, spawn_rngs(params.seed)["learner"],
-                                    params.pv, params.q, params.handcoded_exploration)
+        self._params = params
+        self._build_learner(params.task.n_irrelevant)
+        self._refused_layouts: set[tuple[str, ...]] = set()
         self.resumed_from = 0
         if resume and self.checkpoint is not None and self.checkpoint.exists():
             self._resume(self.checkpoint)
-        warm_bag = declare(self, "warm_start_bag", "", "Before acting, learn off-policy from every transition of this "
-                           "recorded bag (bootstrapping on the recorded next action); empty: none.")
+        warm_bag = own["warm_start_bag"]
+        self._warm = bool(warm_bag)
         if warm_bag:
             self._warm_start(Path(warm_bag))
         self.learned = self.resumed_from
@@ -90,7 +86,54 @@ class LearnerNode(Node):
         subscription(self, contract.FEATURES, self.on_features)
         subscription(self, contract.ODOMETRY, self.on_odometry)
         subscription(self, contract.STABILITY, self.on_stability)
+        self.monitor.expect([contract.FEATURES, contract.ODOMETRY, contract.STABILITY])
         self.get_logger().info(f"learner ready: {self.algorithm}, {len(self.names)} features, {N_ACTIONS} actions")
+
+    def _build_learner(self, n_irrelevant: int) -> None:
+        """A fresh learner over the 24 features and ``n_irrelevant`` random ones, from the seed."""
+        p = self._params
+        self.names = feature_names(n_irrelevant)
+        self.learner = make_learner(p.algorithm, n_irrelevant, spawn_rngs(p.seed)["learner"], p.pv, p.q,
+                                    p.handcoded_exploration)
+
+    def _other_layout(self, msg: Any) -> bool:
+        """Features named differently from what the learner expects: adapt if it has learned
+        nothing yet (the same learner as one configured for that layout: same seed, same
+        stream), else refuse once, loudly, naming both layouts. True if it adapted."""
+        got = tuple(msg.name)
+        k = len(got) - len(feature_names(0))
+        if k >= 0 and got == feature_names(k) and self.learned == 0 and not self._warm and self.last is None:
+            self.get_logger().warning(f"the feature detector publishes {len(got)} features (K = {k} irrelevant); this "
+                                      f"learner was configured for {len(self.names)}: nothing learned yet, adapting")
+            self._build_learner(k)
+            return True
+        if got not in self._refused_layouts:
+            self._refused_layouts.add(got)
+            self.get_logger().error(
+                f"the feature detector publishes {len(got)} features ({', '.join(got[:3])}, ... {got[-1] if got else ''}), "
+                f"this learner has learned {self.learned} transitions over {len(self.names)} "
+                f"({', '.join(self.names[:3])}, ... {self.names[-1]}): refusing them; start the learner with "
+                f"n_irrelevant:={k} (and a fresh checkpoint) or the detector with n_irrelevant:={len(self.names) - 24}")
+        return False
+
+    @classmethod
+    def parameters(cls) -> tuple[Param, ...]:
+        """Every parameter of the node (declared by the constructor, listed by --help): the
+        learner's of pv_gait.core.params, then the node's own. The robot side owns the
+        postures and the feature detector the random features."""
+        learning = tuple(Param(name, spec.default, spec.description, spec.low, spec.high, spec.choices)
+                         for name, spec in parameter_specs().items() if name not in ("reset_every", "irrelevant_rate"))
+        return learning + (
+            Param("checkpoint", "", "Checkpoint file (.npz) to save to and resume from (its directory must exist); "
+                  "empty: none."),
+            Param("checkpoint_every", 1000, "Save the checkpoint every this many learned transitions (0: only at "
+                  "shutdown).", 0, 10**9),
+            Param("resume", False, "Start from the checkpoint if the file exists."),
+            Param("learn", True, "Learn from every transition; false: act greedily on what was learned (a loaded "
+                  "checkpoint), learning nothing."),
+            Param("warm_start_bag", "", "Before acting, learn off-policy from every transition of this recorded bag "
+                  "(bootstrapping on the recorded next action); empty: none."),
+        )
 
     # -- persistence -----------------------------------------------------------------
     def _resume(self, path: Path) -> None:
@@ -141,7 +184,7 @@ class LearnerNode(Node):
         try:
             step, value = parse(msg)
         except contract.ContractError as exc:
-            self.monitor.reject(topic, str(exc))
+            self.monitor.reject(topic, exc)
             return
         if self.last is not None and step < self.last.step:
             self.monitor.reject(topic, "stale step")
@@ -157,6 +200,8 @@ class LearnerNode(Node):
         self._advance(step)
 
     def on_features(self, msg) -> None:
+        if tuple(msg.name) != self.names:
+            self._other_layout(msg)  # adapts if nothing was learned yet; the parse below then accepts the message
         self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), self.inbox.add_features, msg)
 
     def on_odometry(self, msg) -> None:

@@ -11,8 +11,10 @@ from __future__ import annotations
 import os
 import sys
 import time
+from pathlib import Path
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -22,6 +24,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
@@ -45,14 +48,107 @@ def subscription(node: Node, topic: str, callback: Callable[[Any], None], monito
                                     raw=raw)
 
 
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: the single source of its declaration (descriptor with description
+    and range), of ``<node> --help`` and of the table in docs/interfaces.md."""
+
+    name: str
+    default: Any
+    description: str
+    low: "float | int | None" = None
+    high: "float | int | None" = None
+    choices: "tuple[str, ...] | None" = None
+
+    @property
+    def type_name(self) -> str:
+        """The ROS parameter type: bool, integer, double or string."""
+        return {bool: "bool", int: "integer", float: "double", str: "string"}[type(self.default)]
+
+    @property
+    def range_text(self) -> str:
+        """Admissible values: the choices, or [low, high], or empty."""
+        if self.choices:
+            return " / ".join(self.choices)
+        return f"[{self.low}, {self.high}]" if self.low is not None and self.high is not None else ""
+
+    @property
+    def default_text(self) -> str:
+        """The default as one writes it in a parameter file."""
+        if isinstance(self.default, bool):
+            return str(self.default).lower()
+        return repr(self.default) if isinstance(self.default, str) else str(self.default)
+
+
+def declare_all(node: Node, params: "tuple[Param, ...] | list[Param]") -> dict[str, Any]:
+    """Declare every parameter of ``params`` on ``node``; their values by name."""
+    return {p.name: declare(node, p.name, p.default, p.description, p.low, p.high, p.choices) for p in params}
+
+
+#: Every parameter name that some pv_gait node declares. A parameter file's ``/**``
+#: section sets parameters of every node, so a node ignores the names of the others;
+#: a name no node declares is a typo, refused at start (test_cli_and_params keeps this
+#: set equal to the union of the nodes' parameters).
+KNOWN_PARAMETERS = frozenset({
+    "seed", "mode", "control_rate", "resend_timeout", "reset_every", "max_steps", "state_file", "state_every",
+    "marker_rate", "marker_frame", "friction", "stability_margin", "swing_time", "veto",
+    "n_irrelevant", "irrelevant_rate",
+    "algorithm", "gamma", "beta", "eta", "delta", "tau", "mu", "lam", "generate_views", "q_alpha", "q_epsilon",
+    "handcoded_exploration", "checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag",
+    "output", "chunk_size",
+})
+#: Parameters of rclpy itself that any node accepts.
+ROS_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+def check_writable_file(path: str, what: str) -> Path:
+    """``path`` as a file the node may create or overwrite: its directory exists and is
+    writable, and it is not a directory. ValueError naming ``what`` otherwise (checked at
+    start, before anything is written; nothing is created on the way)."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ValueError(f"{what} {path} is a directory, not a file")
+    if not parent.is_dir():
+        raise ValueError(f"{what} {path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise ValueError(f"{what} {path}: not writable")
+    return p
+
+
+def check_new_directory(path: str, what: str) -> Path:
+    """``path`` as a directory the node will create (or an empty one): its parent exists and
+    is writable. ValueError naming ``what`` otherwise."""
+    p = Path(path)
+    if p.exists() and (not p.is_dir() or any(p.iterdir())):
+        raise ValueError(f"{what} {path} exists and is not an empty directory")
+    if not p.exists():
+        check_writable_file(path, what)
+    elif not os.access(p, os.W_OK):
+        raise ValueError(f"{what} {path}: not writable")
+    return p
+
+
+def unknown_parameters(node: Node) -> list[str]:
+    """Names given to ``node`` (parameter files, -p) that neither it nor any pv_gait node declares."""
+    given = set(node._parameter_overrides)  # rclpy's merged overrides of this node (files, then -p)
+    return sorted(n for n in given - set(node._parameters) - KNOWN_PARAMETERS - ROS_PARAMETERS
+                  if not n.startswith("qos_overrides."))
+
+
 def declare(node: Node, name: str, default: Any, description: str,
             low: "float | int | None" = None, high: "float | int | None" = None,
             choices: "tuple[str, ...] | None" = None) -> Any:
     """Declare a parameter with a description and range; return its value.
 
     Out-of-range values (from --params-file or -p) are refused by rclpy itself
-    because the range is part of the descriptor.
+    because the range is part of the descriptor. An integer given for a double
+    parameter (``-p control_rate:=10``) is taken as that number, as YAML and
+    people write it.
     """
+    given = node._parameter_overrides.get(name)
+    if isinstance(default, float) and given is not None and given.type_ == Parameter.Type.INTEGER:
+        node._parameter_overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
     descriptor = ParameterDescriptor(description=description + (f" One of: {', '.join(choices)}." if choices else ""))
     if low is not None and high is not None:
         if isinstance(default, bool):
@@ -67,19 +163,31 @@ def declare(node: Node, name: str, default: Any, description: str,
     return value
 
 
-class InputMonitor:
-    """Counts rejected inputs by reason, warns (throttled) and publishes a diagnostic status.
+#: Why a node refuses a message that does satisfy the contract: it is not for the current step.
+STEP_CATEGORIES = ("stale step", "future step", "missed deadline")
 
-    Nothing rejected is ever acted on; the node keeps running. The status is
-    also published every ``period_s`` (1 Hz, as diagnostic_updater does), so
-    a monitor always sees the current counts.
+
+class InputMonitor:
+    """Counts rejected inputs by topic and category, warns (throttled) and publishes a
+    diagnostic status.
+
+    Nothing rejected is ever acted on; the node keeps running. The categories are a fixed
+    set (contract.REJECTION_CATEGORIES and STEP_CATEGORIES), each with its count and the
+    last offending message, so the status has a bounded size however many different bad
+    values arrive (a bridge stamping with the wall clock makes every stamp different). It
+    is also published every ``period_s`` (1 Hz, as diagnostic_updater does), so a monitor
+    always sees the current counts.
     """
+
+    #: Characters kept of the last offending message of a category.
+    DETAIL = 160
 
     def __init__(self, node: Node, period_s: float = 1.0,
                  extra: "Callable[[], dict[str, object]] | None" = None) -> None:
         self.node = node
         self._extra = extra  # more key/values for the status (e.g. the learner's progress)
-        self.rejected: Counter[str] = Counter()
+        self.rejected: Counter[str] = Counter()  # "topic: category" -> count
+        self.last: dict[str, str] = {}  # "topic: category" -> the last rejection's message
         self.accepted = 0
         self._pub = publisher(node, contract.DIAGNOSTICS)
         self._period = period_s
@@ -90,14 +198,42 @@ class InputMonitor:
         """Count one valid input."""
         self.accepted += 1
 
-    def reject(self, topic: str, reason: str) -> None:
-        """Count, warn about and report one invalid input."""
-        key = f"{topic}: {reason}"
+    def expect(self, topics: list[str], every: float = 5.0, quiet: "Callable[[], bool] | None" = None) -> None:
+        """Log, every ``every`` s in which no input was accepted, what the node waits for: the
+        topics, how many publishers of each it has matched, the domain and discovery range
+        (a graph that stalls on a domain or discovery mismatch says so). ``quiet()`` true:
+        nothing is expected now (e.g. the robot after max_steps)."""
+        seen = [self.accepted]
+
+        def check() -> None:
+            if self.accepted != seen[0] or (quiet is not None and quiet()):
+                seen[0] = self.accepted
+                return
+            matched = ", ".join(f"{t} ({self.node.count_publishers(t)} publisher(s))" for t in topics)
+            self.node.get_logger().warning(
+                f"waiting: no input for {every:g} s from {matched}; ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
+                f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET (default)')}"
+                + (f", ROS_STATIC_PEERS={os.environ['ROS_STATIC_PEERS']}" if os.environ.get("ROS_STATIC_PEERS") else ""))
+
+        self.node.create_timer(every, check)
+
+    def reject(self, topic: str, reason: "contract.ContractError | str") -> None:
+        """Count, warn about and report one invalid input: a ContractError (its category), or
+        one of STEP_CATEGORIES."""
+        if isinstance(reason, contract.ContractError):
+            category, detail = reason.category, str(reason)
+        elif reason in STEP_CATEGORIES:
+            category, detail = reason, reason
+        else:
+            raise ValueError(f"not a rejection category: {reason!r}")
+        key = f"{topic}: {category}"
         self.rejected[key] += 1
+        self.last[key] = detail[: self.DETAIL]
         now = time.monotonic()
         if now - self._last_report >= self._period:
             self._last_report = now
-            self.node.get_logger().warning(f"rejected input on {key} ({sum(self.rejected.values())} rejected so far)")
+            self.node.get_logger().warning(f"rejected input on {key}: {self.last[key]} "
+                                           f"({sum(self.rejected.values())} rejected so far)")
             self.publish()
 
     def publish(self) -> None:
@@ -111,7 +247,8 @@ class InputMonitor:
         status.values = [KeyValue(key="rejected", value=str(total)), KeyValue(key="accepted", value=str(self.accepted))]
         if self._extra is not None:
             status.values += [KeyValue(key=k, value=str(v)) for k, v in self._extra().items()]
-        status.values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.rejected.items())]
+        for key, count in sorted(self.rejected.items()):
+            status.values += [KeyValue(key=key, value=str(count)), KeyValue(key=f"{key} (last)", value=self.last[key])]
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [status]
@@ -146,13 +283,56 @@ def make_executor(context=None, kind: "str | None" = None) -> Executor:
     return LeanExecutor(context=context)
 
 
+def parameters_table(params: "tuple[Param, ...] | list[Param]") -> str:
+    """The parameters as an aligned text table: name, type, default, range, description."""
+    rows = [(p.name, p.type_name, p.default_text, p.range_text, p.description) for p in params]
+    widths = [max(len(r[k]) for r in rows + [("name", "type", "default", "range", "")]) for k in range(4)]
+    lines = ["  " + "  ".join(h.ljust(w) for h, w in zip(("name", "type", "default", "range"), widths)) + "  description"]
+    lines += ["  " + "  ".join(v.ljust(w) for v, w in zip(r[:4], widths)) + "  " + r[4] for r in rows]
+    return "\n".join(lines)
+
+
 def node_help(factory: Callable[..., Node]) -> str:
-    """Usage text of a node executable: its module docstring and how to pass parameters."""
+    """Usage text of a node executable: its module docstring and every parameter it declares
+    (``factory.parameters()``, the same list its constructor declares)."""
     doc = (sys.modules[factory.__module__].__doc__ or "").strip()
     name = getattr(factory, "NODE_NAME", None) or factory.__module__.rsplit(".", 1)[-1].removesuffix("_node")
-    return (f"usage: {name} [--ros-args [--params-file FILE] [-p NAME:=VALUE ...]]\n\n{doc}\n\n"
-            "Parameters (names, ranges, defaults): docs/interfaces.md, or the parameter descriptors of the\n"
-            "running node. Parameter files for the paper's experiments: config/paper.yaml, config/irrelevant_features.yaml.")
+    params = factory.parameters() if hasattr(factory, "parameters") else ()
+    table = f"Parameters (-p NAME:=VALUE, or a --params-file section):\n{parameters_table(params)}" if params else ""
+    return (f"usage: {name} [--ros-args [--params-file FILE] [-p NAME:=VALUE ...]]\n\n{doc}\n\n{table}\n\n"
+            "Parameter files for the paper's experiments: config/paper.yaml, config/irrelevant_features.yaml.")
+
+
+def print_help(text: str) -> None:
+    """Print ``text`` to stdout; a reader that stops early (``| head -1``) is no error."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        # Python would report the broken pipe again when it flushes stdout at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def params_file_problem(argv: list[str]) -> "str | None":
+    """What is wrong with the --params-file arguments of ``argv`` (rcl would abort with a
+    traceback on them), or None."""
+    import yaml
+
+    ros = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    files = [ros[k + 1] if k + 1 < len(ros) else None for k, a in enumerate(ros) if a == "--params-file"]
+    for path in files:
+        if path is None:
+            return "--params-file needs a file name"
+        try:
+            data = yaml.safe_load(open(path, encoding="utf-8"))
+        except OSError as exc:
+            return f"--params-file {path}: {exc.strerror}"
+        except yaml.YAMLError as exc:
+            return f"--params-file {path}: not valid YAML ({str(exc).splitlines()[0]})"
+        if not isinstance(data, dict) or not all(
+                isinstance(v, dict) and isinstance(v.get("ros__parameters"), dict) for v in data.values()):
+            return (f"--params-file {path}: not a ROS 2 parameter file (expected node sections, e.g. "
+                    "'/**: {ros__parameters: {seed: 3}}')")
+    return None
 
 
 def run_node(factory: Callable[[], Node], args: "list[str] | None" = None, executor: "str | None" = None) -> int:
@@ -166,7 +346,7 @@ def run_node(factory: Callable[[], Node], args: "list[str] | None" = None, execu
     argv = sys.argv[1:] if args is None else list(args)
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     if "-h" in own or "--help" in own:
-        print(node_help(factory))
+        print_help(node_help(factory))
         return 0
     return run_nodes([factory], args, executor)
 
@@ -182,7 +362,15 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    rclpy.init(args=args)
+    problem = params_file_problem(sys.argv[1:] if args is None else list(args))
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # rcl's own argument errors (RCLError): one line, not a traceback
+        print(f"error: the ROS arguments were refused: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     nodes: list[Node] = []
     spinner = make_executor(kind=kind)
     status = 0
@@ -191,6 +379,10 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
             if before is not None:
                 before(k, nodes, spinner)
             nodes.append(factory())
+            unknown = unknown_parameters(nodes[-1])
+            if unknown:
+                raise ValueError(f"unknown parameter(s) {', '.join(unknown)} for {nodes[-1].get_name()} "
+                                 f"(no pv_gait node declares them; see {nodes[-1].get_name()} --help)")
             spinner.add_node(nodes[-1])
         spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

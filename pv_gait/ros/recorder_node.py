@@ -29,7 +29,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from pv_gait.ros import contract
 from pv_gait.ros.bag.rosbag import BagWriter, now_ns, qos_profiles_yaml
-from pv_gait.ros.node_support import declare, publisher, run_node, subscription
+from pv_gait.ros.node_support import Param, check_new_directory, declare_all, publisher, run_node, subscription
 
 RECORDER_STATUS = "recorder: recording"
 _NEEDED = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY, contract.FEATURES)
@@ -55,9 +55,11 @@ class RecorderNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("recorder", **node_kwargs)
-        default = str(Path("runs") / time.strftime("%Y%m%d-%H%M%S"))
-        self.output = Path(declare(self, "output", default, "Bag directory to create."))
-        chunk = declare(self, "chunk_size", 65536, "Bytes per MCAP chunk (what a crash can lose at most).", 1024, 1 << 30)
+        output, chunk = declare_all(self, self.parameters()).values()
+        if not output:  # the default: a new bag under runs/ (the one directory made on the way)
+            output = str(Path("runs") / time.strftime("%Y%m%d-%H%M%S"))
+            Path("runs").mkdir(exist_ok=True)
+        self.output = check_new_directory(output, "output")
         self.writer = BagWriter(self.output, chunk_size=chunk)
         self.status_pub = publisher(self, contract.DIAGNOSTICS)
         self.seen: dict[str, int] = {}
@@ -65,6 +67,12 @@ class RecorderNode(Node):
             subscription(self, topic, self._callback(topic, msg_type), monitor=True, raw=True)
         self.create_timer(1.0, self.publish_status)
         self.get_logger().info(f"recorder ready: {len(contract.TOPIC_TYPES)} topics into {self.output}")
+
+    @classmethod
+    def parameters(cls) -> tuple[Param, ...]:
+        """Every parameter of the node (declared by the constructor, listed by --help)."""
+        return (Param("output", "", "Bag directory to create (its parent must exist); empty: runs/<date-time>."),
+                Param("chunk_size", 65536, "Bytes per MCAP chunk (what a crash can lose at most).", 1024, 1 << 30))
 
     def _callback(self, topic: str, msg_type: type):
         def on_message(data: bytes) -> None:

@@ -13,15 +13,15 @@ import os
 from collections.abc import Callable
 
 
-def int_at_least(low: int, what: str) -> Callable[[str], int]:
-    """An argparse type: an integer >= ``low``, ``what`` naming it in the error."""
+def int_at_least(low: int, what: str, high: "int | None" = None) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (and <= ``high``), ``what`` naming it in the error."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if value < low:
+        if value < low or (high is not None and value > high):
             raise argparse.ArgumentTypeError(f"expected {what}, got {value}")
         return value
 
@@ -33,6 +33,19 @@ def int_at_least(low: int, what: str) -> Callable[[str], int]:
 positive_int = int_at_least(1, "a positive integer")
 #: An integer >= 0.
 nonnegative_int = int_at_least(0, "a non-negative integer")
+#: Steps of a run through the node graph: the robot node's max_steps range (1..10^12).
+graph_steps = int_at_least(1, "a number of steps in 1..10^12", 10**12)
+
+
+def positive_number(text: str) -> float:
+    """A finite number > 0 (not nan, not inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive, finite number, got {text!r}")
+    return value
 
 
 def positive_seconds(text: str) -> float:

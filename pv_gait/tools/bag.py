@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from pv_gait.ros.bag.rosbag import bag_info, recover
+from pv_gait.ros.bag.rosbag import bag_info, check_bag, recover
 
 
 def cmd_bag(args: argparse.Namespace) -> int:
@@ -16,7 +17,12 @@ def cmd_bag(args: argparse.Namespace) -> int:
               f"storage {info['storage_identifier']}, rosbag2 metadata version {info['version']}")
         for t in info["topics_with_message_count"]:
             print(f"  {t['topic_metadata']['name']:28s} {t['topic_metadata']['type']:40s} {t['message_count']}")
-        return 0
+        problems = check_bag(args.bag)
+        for line in problems:
+            print(f"pv-gait bag info: {line}", file=sys.stderr)
+        print("check: " + (f"{len(problems)} problem(s); the bag is NOT complete" if problems else
+                           "the file is complete (footer, every CRC) and holds what metadata.yaml says"))
+        return 1 if problems else 0
     report = recover(args.bag, args.out)
     print("\n".join(report.lines()))
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from pv_gait.core.params import config_dir, load_params
 from pv_gait.ros.graph import ROBOT_NODES, GraphConfig, GraphRun
-from pv_gait.tools.args import graph_run_options, nonnegative_int, positive_int
+from pv_gait.tools.args import graph_run_options, graph_steps, nonnegative_int, positive_int
 
 
 def cmd_bringup(args: argparse.Namespace) -> int:
@@ -65,7 +65,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
 
     p = sub.add_parser("bringup", parents=[graph_run_options("bringup", stall_timeout=30.0)],
                        help="run the three nodes as separate processes and watch them learn")
-    p.add_argument("--steps", type=positive_int, default=20000, help="control steps (default 20000)")
+    p.add_argument("--steps", type=graph_steps, default=20000, help="control steps (default 20000)")
     p.add_argument("--algorithm", choices=ALGORITHMS, help="learner (default: from the parameter file)")
     p.add_argument("--params-file", help="ROS 2 parameter file for all nodes (default: config/paper.yaml)")
     p.add_argument("--seed", type=nonnegative_int, help="seed of every node (default: from the parameter file)")

@@ -34,7 +34,7 @@ import numpy as np
 
 from pv_gait.core.steplog import StepLog
 from pv_gait.ros.graph import GraphConfig, GraphRun
-from pv_gait.tools.args import graph_run_options, positive_int
+from pv_gait.tools.args import graph_run_options, graph_steps, positive_int
 
 #: Which node consumes (and must reject) each input topic.
 CONSUMERS = {"joint_states": "feature_detector", "features": "learner", "odometry": "learner",
@@ -319,7 +319,7 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     """Register ``fault`` on the pv-gait command line."""
     p = sub.add_parser("fault", parents=[graph_run_options("fault", stall_timeout=60.0)],
                        help="fault campaign on the node graph: bad inputs, SIGKILLs, what each cost")
-    p.add_argument("--steps", type=positive_int, default=20000, help="lockstep steps (default 20000)")
+    p.add_argument("--steps", type=graph_steps, default=20000, help="lockstep steps (default 20000)")
     p.add_argument("--checkpoint-every", type=positive_int, default=500, help="learner checkpoint interval (default 500)")
     p.add_argument("--inject-at", type=positive_int, default=1500, help="step of the bad-input injection (default 1500)")
     p.add_argument("--repeats", type=positive_int, default=10, help="copies of each bad input (default 10)")

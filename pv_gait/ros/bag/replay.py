@@ -47,13 +47,21 @@ def message_class(type_name: str) -> type:
 
 
 def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = None, loop: bool = False,
-           wait_for_subscribers: float = 2.0, quiet: bool = False) -> int:
-    """Publish the bag's messages with their original timing; returns the number published."""
+           wait_for_subscribers: float = 2.0, quiet: bool = False, namespace: str = "") -> int:
+    """Publish the bag's messages with their original timing; returns the number published.
+
+    ``namespace``: publish topic T as ``<namespace>T`` (e.g. /replay/hexapod/odom), so that a
+    live graph on the same domain receives nothing of the replay; "" keeps the recorded names."""
+    import math
+
     import rclpy
     from rclpy.node import Node
 
-    if rate <= 0:
-        raise ValueError(f"--rate must be positive, got {rate}")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"--rate must be a positive, finite number, got {rate}")
+    namespace = namespace.rstrip("/")
+    if namespace and not namespace.startswith("/"):
+        raise ValueError(f"--namespace must start with '/', got {namespace!r}")
     info = bag_info(bag)
     meta = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
     selected = set(meta) if not topics else set(topics)
@@ -64,8 +72,8 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
     node = Node("pv_gait_replay")
     published = 0
     try:
-        pubs = {t: node.create_publisher(message_class(meta[t]["type"]), t, _qos_from_yaml(meta[t]["offered_qos_profiles"]))
-                for t in selected}
+        pubs = {t: node.create_publisher(message_class(meta[t]["type"]), namespace + t,
+                                         _qos_from_yaml(meta[t]["offered_qos_profiles"])) for t in selected}
         deadline = time.monotonic() + wait_for_subscribers
         while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
             time.sleep(0.05)  # let late joiners match before the first message

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 from mcap.reader import SeekingReader, breakup_chunk
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -301,6 +301,8 @@ def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryR
     """Copy every message of the complete records of a (truncated or damaged) bag into a
     new finalised bag directory, and say what was recovered and what was lost."""
     source = bag_file(path)
+    if not is_mcap(source):
+        raise BagError(f"{source} is not an MCAP file (no MCAP magic at its start): nothing to recover")
     out_dir = Path(output) if output else source.parent.with_name(source.parent.name + "_recovered")
     report = RecoveryReport(source, out_dir, bytes_total=source.stat().st_size)
     schemas: dict[int, Schema] = {}
@@ -348,6 +350,57 @@ def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryR
         report.messages[channel.topic] += 1
     writer.close()
     return report
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def is_mcap(file: Path) -> bool:
+    """True if ``file`` starts with the MCAP magic bytes."""
+    with file.open("rb") as fh:
+        return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+
+
+def check_bag(path: "str | Path") -> list[str]:
+    """Problems of a bag directory, [] for a sound one: metadata.yaml readable, the MCAP file
+    read to its footer with every CRC checked (chunks and data section), and the messages per
+    topic equal to what metadata.yaml says. A bag cut off or damaged is reported, not trusted."""
+    problems: list[str] = []
+    try:
+        info = bag_info(path)
+    except BagError as exc:
+        return [str(exc)]
+    file = bag_file(path)
+    if not is_mcap(file):
+        return [f"{file} is not an MCAP file"]
+    counts: Counter = Counter()
+    channels: dict[int, str] = {}
+    footer = False
+    with file.open("rb") as fh:
+        reader = StreamReader(fh, emit_chunks=True, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT)
+        try:
+            for record in reader.records:
+                for item in (breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]):
+                    if isinstance(item, Channel):
+                        channels[item.id] = item.topic
+                    elif isinstance(item, Message):
+                        counts[channels.get(item.channel_id, f"channel {item.channel_id}")] += 1
+                    elif isinstance(item, Footer):
+                        footer = True
+        except Exception as exc:  # where the damage starts
+            problems.append(f"{file} is damaged or cut off after {fh.tell()} of {file.stat().st_size} bytes "
+                            f"({type(exc).__name__}: {exc}); pv-gait bag recover gets back the complete chunks")
+    if not footer and not problems:
+        problems.append(f"{file} has no footer: the recording was not finalised (pv-gait bag recover)")
+    expected = {t["topic_metadata"]["name"]: int(t["message_count"]) for t in info.get("topics_with_message_count", [])}
+    for topic in sorted(set(expected) | set(counts)):
+        if expected.get(topic, 0) != counts.get(topic, 0):
+            problems.append(f"{topic}: metadata.yaml says {expected.get(topic, 0)} messages, the file holds "
+                            f"{counts.get(topic, 0)}")
+    if int(info.get("message_count", -1)) != sum(counts.values()):
+        problems.append(f"metadata.yaml says {info.get('message_count')} messages in all, the file holds "
+                        f"{sum(counts.values())}")
+    return problems
 
 
 def bag_info(path: "str | Path") -> dict:
