@@ -209,11 +209,19 @@ class InputMonitor:
             if self.accepted != seen[0] or (quiet is not None and quiet()):
                 seen[0] = self.accepted
                 return
-            matched = ", ".join(f"{t} ({self.node.count_publishers(t)} publisher(s))" for t in topics)
+            counts = {t: self.node.count_publishers(t) for t in topics}
+            matched = ", ".join(f"{t} ({n} publisher(s))" for t, n in counts.items())
+            scope = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET (default)")
+            hint = ""
+            if not any(counts.values()):
+                hint = ("; no publisher found: is the other side running, on this domain?"
+                        + (" On another host it cannot be found with the LOCALHOST range: use SUBNET, or "
+                           "ROS_STATIC_PEERS=<its address> (docs/deployment.md)" if scope == "LOCALHOST" else ""))
             self.node.get_logger().warning(
                 f"waiting: no input for {every:g} s from {matched}; ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
-                f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET (default)')}"
-                + (f", ROS_STATIC_PEERS={os.environ['ROS_STATIC_PEERS']}" if os.environ.get("ROS_STATIC_PEERS") else ""))
+                f"ROS_AUTOMATIC_DISCOVERY_RANGE={scope}"
+                + (f", ROS_STATIC_PEERS={os.environ['ROS_STATIC_PEERS']}" if os.environ.get("ROS_STATIC_PEERS") else "")
+                + hint)
 
         self.node.create_timer(every, check)
 
