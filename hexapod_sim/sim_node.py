@@ -81,6 +81,7 @@ class HexapodSimNode(Node):
         self.distance_m = 0.0
         self.state_file = Path(state_file) if state_file else None
         self.restarted = False
+        self.run = contract.new_run_id()  # a restart from the state file continues the saved run
         if self.state_file is not None and self.state_file.exists():
             self._restore_state()
         self.vetoed = False
@@ -98,7 +99,7 @@ class HexapodSimNode(Node):
         self.pub_stability = publisher(self, contract.STABILITY)
         self.pub_clock = publisher(self, contract.CLOCK)
         self.pub_diagnostics = publisher(self, contract.DIAGNOSTICS)
-        subscription(self, contract.LEG_COMMANDS, self.on_command)
+        subscription(self, contract.LEG_COMMANDS, self.on_command, losses=self.monitor)
         self.monitor.expect([contract.LEG_COMMANDS], quiet=lambda: self.finished)
         if marker_rate > 0:
             self.pub_markers = publisher(self, contract.MARKERS)
@@ -111,7 +112,8 @@ class HexapodSimNode(Node):
         else:
             self.create_timer(1.0 / rate, self.on_control_tick)
         self.publish_state()
-        self.get_logger().info(f"{self.NODE_NAME} ready: {self.mode} mode, seed {seed}, new posture every {self.reset_every} steps")
+        self.get_logger().info(f"{self.NODE_NAME} ready: {self.mode} mode, seed {seed}, new posture every "
+                               f"{self.reset_every} steps, run {self.run}")
 
     def _restore_state(self) -> None:
         """After a restart: continue the step numbering above every step published before
@@ -119,6 +121,7 @@ class HexapodSimNode(Node):
         try:
             saved = json.loads(self.state_file.read_text())
             step, distance = int(saved["step"]), float(saved["distance_m"])
+            self.run = str(saved.get("run", self.run))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"state file {self.state_file} is unreadable ({exc}); remove it to start afresh") from None
         self.step = step + self.state_every + 1
@@ -128,7 +131,7 @@ class HexapodSimNode(Node):
 
     def _save_state(self) -> None:
         tmp = self.state_file.with_name(self.state_file.name + ".tmp")
-        tmp.write_text(json.dumps({"step": self.step, "distance_m": self.distance_m}))
+        tmp.write_text(json.dumps({"step": self.step, "distance_m": self.distance_m, "run": self.run}))
         tmp.replace(self.state_file)
 
     @property
@@ -142,7 +145,8 @@ class HexapodSimNode(Node):
         out["clock"] = contract.clock_msg(self.step, out.get("clock"))
         out["joints"] = contract.joint_states_msg(self.step, *self.robot.measure(), out=out.get("joints"))
         out["odom"] = contract.odometry_msg(self.step, self.distance_m, out.get("odom"))
-        out["stability"] = contract.stability_msg(self.step, self.vetoed, self.episode_start, out.get("stability"))
+        out["stability"] = contract.stability_msg(self.step, self.vetoed, self.episode_start, out.get("stability"),
+                                                  self.run)
         self.pub_clock.publish(out["clock"])
         self.pub_joints.publish(out["joints"])
         self.pub_odom.publish(out["odom"])
@@ -184,6 +188,11 @@ class HexapodSimNode(Node):
             step, action = contract.parse_command(msg)
         except contract.ContractError as exc:
             self.monitor.reject(contract.LEG_COMMANDS, exc)
+            return
+        run = contract.command_run(msg)
+        if run and run != self.run:  # meant for another run: a replay, or a learner of another robot
+            self.monitor.reject(contract.LEG_COMMANDS, contract.ContractError(
+                f"leg_commands: for run {run!r}, this robot's run is {self.run!r}", "foreign run"))
             return
         if step != self.step:
             self.monitor.reject(contract.LEG_COMMANDS, "stale step" if step < self.step else "future step")

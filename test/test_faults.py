@@ -54,6 +54,7 @@ def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_on
     assert len(lost) == 2 and all(0 <= n <= 200 for n in lost)
     others = re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out)
     assert [n for _, n in others] == ["0", "0", "0"]
+    assert "(every step: the restarted recorder was handed what it missed)" in out
     assert "result: every claim holds" in out
 
 

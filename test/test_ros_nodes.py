@@ -237,3 +237,106 @@ def test_the_diagnostics_stay_the_same_size_under_10000_different_rejections(ros
     assert "9999.000" in values[f"{contract.ODOMETRY}: stamp (last)"]  # the last offender, for the operator
     assert len(large.values) == len(small.values)
     assert sum(len(kv.key) + len(kv.value) for kv in large.values) < 1000
+
+
+def _feed(ros: RosHarness, step: int, features: np.ndarray, distance: float, run: str, start: bool = False) -> None:
+    ros.publish(contract.FEATURES, contract.features_msg(step, feature_names(0), features))
+    ros.publish(contract.ODOMETRY, contract.odometry_msg(step, distance))
+    ros.publish(contract.STABILITY, contract.stability_msg(step, False, start, run=run))
+
+
+def test_the_learner_ignores_another_runs_steps_and_resynchronises_to_its_robot(ros):
+    """Reports of another run (a replay, a second robot) are never acted on or learned from;
+    when its own robot starts counting again from 0, the learner follows within three re-sends."""
+    commands = ros.record(contract.LEG_COMMANDS)
+    node = ros.add(LearnerNode, parameter_overrides=params(seed=1))
+    f0 = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.full(6, -10.0))
+    _feed(ros, 0, f0, 0.0, "live", start=True)
+    ros.spin_until(lambda: len(commands) >= 1, what="command 0")
+    assert node.run == "live" and contract.command_run(commands[0]) == "live"
+    _feed(ros, 2987, f0, 9.0, "replayed")  # a replay far ahead of the robot
+    ros.spin_for(0.3)
+    assert len(commands) == 1 and node.last.step == 0 and node.learned == 0
+    assert node.monitor.rejected[f"{contract.STABILITY}: foreign run"] == 1
+    _feed(ros, 1, f0, 0.025, "live")
+    ros.spin_until(lambda: len(commands) >= 2, what="command 1")
+    assert contract.parse_command(commands[1])[0] == 1 and node.learned == 1 and list(node.rewards) == [25.0]
+
+    for k in range(2, 6):  # the learner walks on to step 5 ...
+        _feed(ros, k, f0, 0.025 * k, "live")
+        ros.spin_until(lambda: len(commands) >= k + 1, what=f"command {k}")
+    for resend in range(1, 5):  # ... then its robot counts from 0 again, re-sending step 0
+        _feed(ros, 0, f0, 0.0, "live", start=True)
+        ros.spin_for(0.2)
+        if resend < 3:
+            assert node.last.step == 5
+    # the third re-send's report resynchronised it, the fourth re-send is answered
+    ros.spin_until(lambda: node.last is not None and node.last.step == 0, what="resynchronised at step 0")
+    assert contract.parse_command(commands[-1])[0] == 0 and node.learned == 5
+
+
+def test_the_robot_executes_no_command_meant_for_another_run(ros):
+    sim = ros.add(HexapodSimNode)
+    stab = ros.record(contract.STABILITY)
+    ros.spin_until(lambda: stab, what="the robot's step 0")
+    run = contract.parse_stability(stab[0]).run
+    assert run and run == sim.run
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(0, TRIPOD_A, run="another"))
+    ros.spin_for(0.3)
+    assert sim.step == 0 and sim.monitor.rejected[f"{contract.LEG_COMMANDS}: foreign run"] == 1
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(0, TRIPOD_A, run=run))
+    ros.spin_until(lambda: sim.step == 1, what="step 1")
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(1, 0))  # no run named: an external controller, accepted
+    ros.spin_until(lambda: sim.step == 2, what="step 2")
+
+
+def test_implausible_robot_data_is_warned_about_once(ros):
+    """Odometry in millimetres instead of metres, a veto reported with level OK, foot forces
+    that never support the body: each gets one clear warning (the data is still taken)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    commands = ros.record(contract.LEG_COMMANDS)
+    learner = ros.add(LearnerNode, parameter_overrides=params(seed=1))
+    f0 = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.full(6, -10.0))
+    for k, x_mm in enumerate((0.0, 25.0, 50.0)):  # a bridge sending millimetres
+        _feed(ros, k, f0, x_mm, "r", start=k == 0)
+        ros.spin_until(lambda: len(commands) >= k + 1, what=f"command {k}")
+    veto = contract.stability_msg(3, True, False, run="r")
+    veto.status[0].level = DiagnosticStatus.OK
+    ros.publish(contract.FEATURES, contract.features_msg(3, feature_names(0), f0))
+    ros.publish(contract.ODOMETRY, contract.odometry_msg(3, 50.0))
+    ros.publish(contract.STABILITY, veto)
+    ros.spin_until(lambda: len(commands) >= 4, what="command 3")
+    assert set(learner.warnings) == {"odometry jump", "veto level"}
+    assert "is it in metres" in learner.warnings["odometry jump"] and learner.rewards[-1] == -50.0
+
+    detector = ros.add(FeatureDetectorNode)
+    for k in range(FeatureDetectorNode.AIRBORNE_STEPS + 5):  # 0.3 N per foot: every leg "in the air"
+        ros.publish(contract.JOINT_STATES, contract.joint_states_msg(k, np.zeros(6), np.zeros(6), np.full(6, 0.3)))
+    ros.spin_until(lambda: "airborne" in getattr(detector, "warnings", {}), what="the airborne warning")
+    assert "in newtons" in detector.warnings["airborne"]
+
+
+def test_a_burst_beyond_the_reader_history_is_counted_as_lost_not_silent(ros):
+    """5,000 bad commands published before the robot takes any: its reader keeps the last
+    1,000 (contract.STEP_QOS.depth), and the 4,000 dropped are counted and reported."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    sim = ros.add(HexapodSimNode)
+    statuses: list = []
+    ros.probe.create_subscription(DiagnosticArray, contract.DIAGNOSTICS,
+                                  lambda m: statuses.extend(s for s in m.status if s.name == "hexapod_sim: inputs"), 100)
+    ros.record(contract.STABILITY)
+    ros.publish(contract.LEG_COMMANDS, contract.command_msg(7, 0))  # matches the publisher, sequence number 1
+    ros.spin_until(lambda: sum(sim.monitor.rejected.values()) == 1, what="the first command")
+    pub = ros._pubs[contract.LEG_COMMANDS]
+    future = contract.command_msg(9, 0)
+    for _ in range(5000):  # a burst: nothing is taken while it is published
+        pub.publish(future)
+    ros.spin_until(lambda: sum(sim.monitor.rejected.values()) + sum(sim.monitor.lost.values()) >= 5001, 30.0,
+                   "the burst taken and counted")
+    assert sum(sim.monitor.rejected.values()) == 1 + contract.STEP_QOS.depth
+    assert sim.monitor.lost == {contract.LEG_COMMANDS: 5000 - contract.STEP_QOS.depth}
+    sim.monitor.publish()
+    ros.spin_until(lambda: any(kv.key == f"{contract.LEG_COMMANDS}: lost" for s in statuses for kv in s.values),
+                   what="the loss on /diagnostics")

@@ -18,6 +18,7 @@ them.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,12 +71,14 @@ TOPIC_TYPES: dict[str, type] = {
 
 # -- QoS -------------------------------------------------------------------------
 
-#: Per-step topics: reliable (a lost message would stall lockstep), volatile
-#: (late joiners resynchronise on the next step or re-send), and a history of
-#: 1000 so that a subscriber outside the loop (recorder, watcher) that falls
-#: behind by up to 1000 messages loses none.
+#: Per-step topics: reliable (a lost message would stall lockstep), offered transient local
+#: with a history of 1000: a subscriber outside the loop (recorder, watcher) that matches
+#: late -- a recorder restarted in the middle of a run -- is handed the last 1000 messages,
+#: so a restart of up to 1000 steps loses nothing, and one that falls behind by up to 1000
+#: messages loses none. The nodes of the loop read them volatile (see reader_qos): a
+#: restarted node acts on the current step only and never receives old ones.
 STEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: /clock: reliable, depth 1; compatible with rclpy's best-effort time source.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -85,13 +88,10 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 #: (RViz's and Foxglove's default readers are reliable), depth 10: a slow viewer skips frames.
 VIEW_QOS = DIAGNOSTICS_QOS
 
-#: Commands: the same, but the learner's writer is transient local. The learner is
-#: started last (in lockstep nothing moves without it), so a watcher or the recorder
-#: may discover its writer only after the first commands are out -- on a loaded
-#: machine that took 230 steps once. A transient-local writer hands a late reader its
-#: history (up to 1000 commands) when they match. Only monitors ask for it: the robot
-#: and every other node of the loop read volatile (see reader_qos), so a restarted
-#: robot never receives old commands.
+#: Commands: the same. The learner is started last (in lockstep nothing moves without it),
+#: so a watcher or the recorder may discover its writer only after the first commands are
+#: out -- on a loaded machine that took 230 steps once; the transient-local history hands
+#: them over. The robot reads them volatile, so a restarted robot never receives old commands.
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -133,7 +133,7 @@ JOINTS = ALPHA_JOINTS + LIFT_JOINTS
 #: and report rejected inputs (/diagnostics), so that the report has a fixed size however
 #: many different bad values arrive.
 REJECTION_CATEGORIES = ("stamp", "not finite", "names", "lengths", "out of range", "values", "layout",
-                        "stability format")
+                        "stability format", "foreign run")
 
 
 class ContractError(ValueError):
@@ -296,22 +296,35 @@ class Stability:
     step: int
     vetoed: bool  # the command for step - 1 failed the stability check and was not executed
     episode_start: bool  # the robot was put in a new posture: no transition into this step
+    run: str = ""  # the robot's run id ("" from a bridge that sends none)
+    level: int = 0  # the status level: OK (0) for a stable step, WARN (1) for a veto
+
+
+def new_run_id() -> str:
+    """A run id for a robot that starts a run: the start time in ns, hex (not a random draw:
+    the run's randomness all comes from its seeded streams)."""
+    return f"{time.time_ns():x}"
 
 
 def stability_msg(step: int, vetoed: bool, episode_start: bool = False,
-                  out: "DiagnosticArray | None" = None) -> DiagnosticArray:
-    """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed
-    (``out``: as for joint_states_msg)."""
+                  out: "DiagnosticArray | None" = None, run: str = "") -> DiagnosticArray:
+    """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed;
+    values step, vetoed, episode_start and, if given, run (the robot's run id, by which the
+    learning side tells its robot's steps from those of a replay or a second robot).
+    ``out``: as for joint_states_msg."""
     msg = out
     if msg is None:
         status = DiagnosticStatus(name=STABILITY_NAME, hardware_id="hexapod")
         status.values = [KeyValue(key="step"), KeyValue(key="vetoed"), KeyValue(key="episode_start")]
+        if run:
+            status.values.append(KeyValue(key="run"))
         msg = DiagnosticArray()
         msg.status = [status]
     status = msg.status[0]
     status.level = DiagnosticStatus.WARN if vetoed else DiagnosticStatus.OK
     status.message = "command vetoed: support unstable, not executed" if vetoed else "stable"
-    for kv, value in zip(status.values, (str(step), "true" if vetoed else "false", "true" if episode_start else "false")):
+    for kv, value in zip(status.values, (str(step), "true" if vetoed else "false", "true" if episode_start else "false",
+                                         run)):
         kv.value = value
     _stamp(msg.header.stamp, step)
     return msg
@@ -334,7 +347,8 @@ def parse_stability(msg: DiagnosticArray) -> Stability:
     if values.get("step") != str(step):
         raise ContractError(f"stability: value 'step' {values.get('step')!r} disagrees with the stamp (step {step})",
                             "stability format")
-    return Stability(step, flags["vetoed"], flags["episode_start"])
+    return Stability(step, flags["vetoed"], flags["episode_start"], values.get("run", ""), int.from_bytes(
+        statuses[0].level, "little") if isinstance(statuses[0].level, bytes) else int(statuses[0].level))
 
 
 FALL_NAME = "hexapod: fall"
@@ -356,17 +370,33 @@ def fall_msg(step: int, action: int) -> DiagnosticArray:
 _LEG_BITS = 1 << np.arange(N_LEGS)
 
 
-def command_msg(step: int, action: int, out: "JointState | None" = None) -> JointState:
-    """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend
-    (``out``: as for joint_states_msg)."""
+#: Distance (m) no walking robot covers in one 0.1 s step: odometry beyond it is implausible
+#: (millimetres sent as metres, a reset odometry), and the learner says so.
+MAX_STEP_DISTANCE_M = 0.5
+
+#: header.frame_id of a command that names the robot run it answers: "run:<id>".
+RUN_PREFIX = "run:"
+
+
+def command_msg(step: int, action: int, out: "JointState | None" = None, run: str = "") -> JointState:
+    """Per-leg commands answering the observation of ``step``: position 1 = step, 0 = descend.
+    ``run``: the run id of the robot's reports answered, carried as header.frame_id
+    ``run:<id>`` so that a robot executes no command meant for another run (a replay, a
+    second robot); without it frame_id is "base_link". ``out``: as for joint_states_msg."""
     msg = out
     if msg is None:
         msg = JointState()
-        msg.header.frame_id = "base_link"
         msg.name = list(LEGS)
+    msg.header.frame_id = RUN_PREFIX + run if run else "base_link"
     _stamp(msg.header.stamp, step)
     msg.position = [float(action >> j & 1) for j in range(N_LEGS)]
     return msg
+
+
+def command_run(msg: JointState) -> str:
+    """The run id a command answers ("" if it names none)."""
+    frame = msg.header.frame_id
+    return frame[len(RUN_PREFIX):] if frame.startswith(RUN_PREFIX) else ""
 
 
 def parse_command(msg: JointState) -> tuple[int, int]:

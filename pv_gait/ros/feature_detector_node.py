@@ -17,11 +17,14 @@ from rclpy.node import Node
 from pv_gait.core.features import FeatureDetector
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, Param, declare_all, publisher, run_node, subscription
+from pv_gait.ros.node_support import InputMonitor, Param, declare_all, publisher, run_node, subscription, warn_once
 
 
 class FeatureDetectorNode(Node):
     """Binary feature detectors over the robot's measured leg states."""
+
+    #: Steps with every foot in the air after which the node warns: a robot stands on its feet.
+    AIRBORNE_STEPS = 20
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("feature_detector", **node_kwargs)
@@ -30,8 +33,9 @@ class FeatureDetectorNode(Node):
         self.monitor = InputMonitor(self)
         self.last_step = -1
         self._last_msg = None
+        self._airborne = 0  # consecutive steps with no foot carrying CONTACT_THRESHOLD
         self.pub = publisher(self, contract.FEATURES)
-        subscription(self, contract.JOINT_STATES, self.on_joint_states)
+        subscription(self, contract.JOINT_STATES, self.on_joint_states, losses=self.monitor)
         self.monitor.expect([contract.JOINT_STATES])
         self.get_logger().info(f"feature_detector ready: {self.detector.n_features} features (K = {k})")
 
@@ -56,6 +60,11 @@ class FeatureDetectorNode(Node):
             self.monitor.reject(contract.JOINT_STATES, "stale step")
             return
         self.monitor.accept()
+        self._airborne = self._airborne + 1 if legs.in_air.all() else 0
+        if self._airborne == self.AIRBORNE_STEPS:
+            warn_once(self, "airborne", f"no foot has carried {contract.CONTACT_THRESHOLD} N for {self.AIRBORNE_STEPS} "
+                      "steps: every leg reads as On_the_air. Are the foot forces (effort of the *_beta joints) in "
+                      "newtons (docs/interfaces.md)?")
         values = self.detector.detect(legs.in_air, legs.alpha)  # Advanced(x) iff alpha > 0
         self._last_msg = contract.features_msg(legs.step, self.detector.names, values, out=self._last_msg)
         self.last_step = legs.step

@@ -15,7 +15,9 @@ algorithm is chosen by the ``algorithm`` parameter (pv, qlearning, handcoded).
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -34,7 +36,8 @@ from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.steplog import StepLog
 from pv_gait.core.task import reward_from_odometry
 from pv_gait.ros import contract
-from pv_gait.ros.node_support import InputMonitor, Param, check_writable_file, declare_all, publisher, run_node, subscription
+from pv_gait.ros.node_support import (InputMonitor, Param, check_writable_file, declare_all, publisher, run_node,
+                                      subscription, warn_once)
 
 
 @dataclass
@@ -53,6 +56,13 @@ class LearnerNode(Node):
 
     #: Incomplete steps kept while waiting for their parts.
     WINDOW = 64
+    #: Re-sends of an older step by the robot followed after which the learner takes the
+    #: robot's numbering as the truth again (the learner was led ahead of it, or the robot
+    #: restarted its numbering): it resynchronises, as after a restart, and answers the next
+    #: re-send (0.5 s each in lockstep): four re-sends, two seconds, one step.
+    RESYNC_AFTER = 3
+    #: Seconds without a step of the run followed after which the learner follows another.
+    FOLLOW_TIMEOUT = 2.0
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("learner", **node_kwargs)
@@ -80,13 +90,18 @@ class LearnerNode(Node):
             "learned": self.learned, "step": -1 if self.last is None else self.last.step})
         self.inbox = StepLog()  # the parts of the steps not acted on yet
         self._held: set[int] = set()  # the steps of which the inbox holds something (StepLog.steps_held, kept)
+        self.run: "str | None" = None  # the robot's run followed (its stability reports' run id)
+        self._runs: dict[int, str] = {}  # the run id of each held step's stability report
+        self._stale_reports = 0  # consecutive reports of an older step of the run followed
+        self._last_acted = 0.0  # time.monotonic() of the last step acted on
         self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
 
         self.pub = publisher(self, contract.LEG_COMMANDS)
-        subscription(self, contract.FEATURES, self.on_features)
-        subscription(self, contract.ODOMETRY, self.on_odometry)
-        subscription(self, contract.STABILITY, self.on_stability)
+        subscription(self, contract.FEATURES, self.on_features, losses=self.monitor)
+        subscription(self, contract.ODOMETRY, self.on_odometry, losses=self.monitor)
+        subscription(self, contract.STABILITY, self.on_stability, losses=self.monitor)
         self.monitor.expect([contract.FEATURES, contract.ODOMETRY, contract.STABILITY])
+        self.create_timer(2.0, self._check_graph)
         self.get_logger().info(f"learner ready: {self.algorithm}, {len(self.names)} features, {N_ACTIONS} actions")
 
     def _build_learner(self, n_irrelevant: int) -> None:
@@ -187,17 +202,50 @@ class LearnerNode(Node):
             self.monitor.reject(topic, exc)
             return
         if self.last is not None and step < self.last.step:
-            self.monitor.reject(topic, "stale step")
-            return
+            if not self._resynchronise(topic, step, value):
+                self.monitor.reject(topic, "stale step")
+                return
         held = self._held
         if step not in held:
-            if len(held) >= self.WINDOW:  # bounded memory: the oldest incomplete step goes
-                oldest = min(held)
-                self.inbox.forget([oldest])
-                held.discard(oldest)
+            if len(held) >= self.WINDOW:  # bounded memory: the step farthest from the next one goes
+                expected = self.last.step + 1 if self.last is not None else min(held)
+                self._forget([max(held, key=lambda k: abs(k - expected))])
             held.add(step)
         add(step, value)
         self._advance(step)
+
+    def _forget(self, steps: "list[int]") -> None:
+        self.inbox.forget(steps)
+        self._held.difference_update(steps)
+        for k in steps:
+            self._runs.pop(k, None)
+
+    def _resynchronise(self, topic: str, step: int, value: Any) -> bool:
+        """An older step than the last acted on: after RESYNC_AFTER re-sent reports of it by the
+        robot followed, take the robot's numbering again (a new episode: nothing is learned
+        across the jump). True if the message is to be taken."""
+        if topic != contract.STABILITY or (self.run is not None and value.run != self.run):
+            return False
+        self._stale_reports += 1
+        if self._stale_reports < self.RESYNC_AFTER:
+            return False
+        self.get_logger().warning(f"resynchronising: the robot (run {value.run or '-'}) is at step {step}, this learner "
+                                  f"was at {self.last.step}; continuing from the robot's step as a new episode")
+        self._forget(sorted(self._held))
+        self.last, self._stale_reports = None, 0
+        return True
+
+    def _check_graph(self) -> None:
+        """Warn (once) about a second robot, a replay or a second learner on this graph."""
+        robots = self.count_publishers(contract.ODOMETRY)
+        if robots > 1:
+            warn_once(self, "robots", f"{robots} publishers of {contract.ODOMETRY}: a second robot or a replay on this "
+                            f"graph (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}); this learner follows run "
+                            f"{self.run} and ignores the others' reports")
+        learners = self.count_publishers(contract.LEG_COMMANDS)
+        if learners > 1:
+            warn_once(self, "learners", f"{learners} publishers of {contract.LEG_COMMANDS}: a second learner on this "
+                            "graph; the robot executes the first command of each step, whoever sent it")
 
     def on_features(self, msg) -> None:
         if tuple(msg.name) != self.names:
@@ -212,8 +260,30 @@ class LearnerNode(Node):
             report = contract.parse_stability(m)
             return report.step, report
 
-        self._receive(contract.STABILITY, parse,
-                      lambda step, report: self.inbox.add_stability(step, report.vetoed, report.episode_start), msg)
+        def add(step: int, report: contract.Stability) -> None:
+            self.inbox.add_stability(step, report.vetoed, report.episode_start)
+            self._runs.setdefault(step, report.run)
+
+        try:
+            report = contract.parse_stability(msg)
+        except contract.ContractError:
+            report = None  # _receive counts it
+        if report is not None and report.vetoed and report.level == 0:
+            warn_once(self, "veto level", f"the robot reports step {report.step} as vetoed with level OK: a veto is "
+                            "WARN (docs/interfaces.md); the veto is taken (reward -50)")
+        if report is not None and self.run is not None and report.run != self.run:
+            if time.monotonic() - self._last_acted < self.FOLLOW_TIMEOUT:
+                warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}, step "
+                                f"{report.step}) while following run {self.run}: a replay or a second robot on this "
+                                "graph? Ignored, never learned from")
+                self.monitor.reject(contract.STABILITY, contract.ContractError(
+                    f"stability: run {report.run!r} is not the run followed ({self.run!r})", "foreign run"))
+                return
+            self.get_logger().warning(f"run {self.run} silent for {self.FOLLOW_TIMEOUT} s: following run {report.run} "
+                                      f"from step {report.step} as a new episode")
+            self.run, self.last = report.run, None
+            self._forget(sorted(self._held))
+        self._receive(contract.STABILITY, parse, add, msg)
 
     # -- the control step ---------------------------------------------------------
     def _advance(self, step: int) -> None:
@@ -223,12 +293,18 @@ class LearnerNode(Node):
         last = self.last
         if last is not None and step == last.step:
             # The robot published this step again: answer again, learn nothing.
-            inbox.forget([step])
-            self._held.discard(step)
+            self._forget([step])
             self.pub.publish(last.msg)
             return
         self.monitor.accept()
+        if self.run is None:
+            self.run = self._runs.get(step, "")
+        self._stale_reports, self._last_acted = 0, time.monotonic()
         features, odometry = inbox.features[step], inbox.odometry[step]
+        if last is not None and step == last.step + 1 and abs(odometry - last.odometry) > contract.MAX_STEP_DISTANCE_M:
+            warn_once(self, "odometry jump", f"the odometry moved {odometry - last.odometry:+.3f} m from step {last.step} "
+                            f"to {step}: no walking robot covers {contract.MAX_STEP_DISTANCE_M} m in one step; is it in "
+                            "metres (docs/interfaces.md)? The rewards are wrong while it is not")
         if last is not None and step == last.step + 1 and not inbox.episode_start[step] and self.learning:
             r = reward_from_odometry(last.odometry, odometry, inbox.vetoed[step])
             self.learner.learn(last.features, last.action, r, features)
@@ -238,11 +314,9 @@ class LearnerNode(Node):
                 self.save()
         action = self.learner.act(features) if self.learning or not hasattr(self.learner, "greedy") \
             else self.learner.greedy(features)
-        msg = contract.command_msg(step, action, None if last is None else last.msg)  # publish copies it
+        msg = contract.command_msg(step, action, None if last is None else last.msg, self.run)  # publish copies it
         self.last = Decision(step, features, odometry, action, msg)
-        done = [k for k in self._held if k <= step]
-        inbox.forget(done)
-        self._held.difference_update(done)
+        self._forget([k for k in self._held if k <= step])
         self.pub.publish(msg)
 
 

@@ -40,12 +40,22 @@ def publisher(node: Node, topic: str):
     return node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
 
 
-def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False, raw: bool = False):
+def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False, raw: bool = False,
+                 losses: "InputMonitor | None" = None):
     """A subscription to a contract topic, with the contract's type and reader QoS
     (``monitor``: for watchers of a whole run, see contract.reader_qos; ``raw``: the
-    callback gets the serialized bytes)."""
-    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, contract.reader_qos(topic, monitor),
-                                    raw=raw)
+    callback gets the serialized bytes). ``losses``: count on that monitor the messages
+    the reader's history dropped before the node took them (gaps in the publisher's
+    sequence numbers: a burst larger than the reader depth)."""
+    qos = contract.reader_qos(topic, monitor)
+    if losses is None:
+        return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, qos, raw=raw)
+
+    def counted(msg: Any, info: dict) -> None:
+        losses.sequence(topic, info.get("publication_sequence_number"))
+        callback(msg)
+
+    return node.create_subscription(contract.TOPIC_TYPES[topic], topic, counted, qos, raw=raw)
 
 
 @dataclass(frozen=True)
@@ -181,6 +191,8 @@ class InputMonitor:
 
     #: Characters kept of the last offending message of a category.
     DETAIL = 160
+    #: Publishers per topic whose sequence numbers are followed (losses are counted per publisher).
+    STREAMS = 4
 
     def __init__(self, node: Node, period_s: float = 1.0,
                  extra: "Callable[[], dict[str, object]] | None" = None) -> None:
@@ -188,6 +200,8 @@ class InputMonitor:
         self._extra = extra  # more key/values for the status (e.g. the learner's progress)
         self.rejected: Counter[str] = Counter()  # "topic: category" -> count
         self.last: dict[str, str] = {}  # "topic: category" -> the last rejection's message
+        self.lost: Counter[str] = Counter()  # topic -> messages dropped by a full reader history
+        self._sequence: dict[str, list[int]] = {}  # topic -> the last sequence number of each publisher seen
         self.accepted = 0
         self._pub = publisher(node, contract.DIAGNOSTICS)
         self._period = period_s
@@ -197,6 +211,30 @@ class InputMonitor:
     def accept(self) -> None:
         """Count one valid input."""
         self.accepted += 1
+
+    def sequence(self, topic: str, number: "int | None") -> None:
+        """The publication sequence number of a message taken from ``topic``: a gap means the
+        reader's history (depth contract.STEP_QOS.depth) was full and dropped the oldest
+        messages of a burst; they are counted. The message info names no publisher, so each
+        number continues the stream (of up to STREAMS publishers) whose last number is the
+        closest below it, and a number below every stream starts a new one: with several
+        publishers the count is a lower bound."""
+        if number is None:
+            return
+        streams = self._sequence.setdefault(topic, [])
+        below = [k for k, last in enumerate(streams) if last < number]
+        if not below:
+            streams.append(number)
+            del streams[: max(0, len(streams) - self.STREAMS)]
+            return
+        k = max(below, key=lambda i: streams[i])
+        gap = number - streams[k] - 1
+        streams[k] = number
+        if gap > 0:
+            self.lost[topic] += gap
+            self.node.get_logger().warning(f"{gap} messages of {topic} lost: the reader's history "
+                                           f"({contract.STEP_QOS.depth}) overflowed in a burst "
+                                           f"({sum(self.lost.values())} lost so far)")
 
     def expect(self, topics: list[str], every: float = 5.0, quiet: "Callable[[], bool] | None" = None) -> None:
         """Log, every ``every`` s in which no input was accepted, what the node waits for: the
@@ -250,17 +288,28 @@ class InputMonitor:
         status.name = f"{self.node.get_name()}: inputs"
         status.hardware_id = "pv_gait"
         total = sum(self.rejected.values())
-        status.level = DiagnosticStatus.WARN if total else DiagnosticStatus.OK
-        status.message = f"{total} rejected, {self.accepted} accepted"
+        status.level = DiagnosticStatus.WARN if total or self.lost else DiagnosticStatus.OK
+        status.message = f"{total} rejected, {self.accepted} accepted" + (
+            f", {sum(self.lost.values())} lost in bursts" if self.lost else "")
         status.values = [KeyValue(key="rejected", value=str(total)), KeyValue(key="accepted", value=str(self.accepted))]
         if self._extra is not None:
             status.values += [KeyValue(key=k, value=str(v)) for k, v in self._extra().items()]
         for key, count in sorted(self.rejected.items()):
             status.values += [KeyValue(key=key, value=str(count)), KeyValue(key=f"{key} (last)", value=self.last[key])]
+        status.values += [KeyValue(key=f"{topic}: lost", value=str(n)) for topic, n in sorted(self.lost.items())]
         msg = DiagnosticArray()
         msg.header.stamp = self.node.get_clock().now().to_msg()
         msg.status = [status]
         self._pub.publish(msg)
+
+
+def warn_once(node: Node, key: str, text: str) -> None:
+    """Log ``text`` as a warning the first time ``key`` comes up on ``node``; the warnings
+    given are kept in ``node.warnings`` (key -> text) for tests and closing reports."""
+    given = node.__dict__.setdefault("warnings", {})
+    if key not in given:
+        given[key] = text
+        node.get_logger().warning(text)
 
 
 #: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.

@@ -262,6 +262,7 @@ def run_campaign(args: argparse.Namespace) -> int:
 
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, final_gap: int,
                    codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]], learner_log: str) -> int:
+    from pv_gait.ros import contract
     from pv_gait.ros.bag.reading import load_run
 
     ok = True
@@ -301,8 +302,12 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
             ok = False
         else:
             recorded |= set(load_run(readable).odometry)  # the steps whose odometry is in the bag
-    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded "
-          f"({len(set(log.odometry) - recorded)} published while the recorder was down)")
+    missing = set(log.odometry) - recorded
+    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded"
+          + (f" ({len(missing)} missing: published while the recorder was down, beyond its "
+             f"{contract.STEP_QOS.depth}-message transient-local history)" if missing else
+             " (every step: the restarted recorder was handed what it missed)"))
+    ok &= not missing
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
     return 0 if ok else 1
