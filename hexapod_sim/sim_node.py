@@ -30,7 +30,7 @@ from hexapod_sim.model import Geometry, HexapodModel
 from hexapod_sim.scene import scene
 from pv_gait.ros import contract
 from pv_gait.ros.node_support import (InputMonitor, Param, check_writable_file, declare_all, publisher, rng_streams,
-                                      run_node, subscription)
+                                      run_node, subscription, warn_once)
 
 
 class HexapodSimNode(Node):
@@ -198,6 +198,8 @@ class HexapodSimNode(Node):
             self.monitor.reject(contract.LEG_COMMANDS, "stale step" if step < self.step else "future step")
             return
         if self.finished:
+            warn_once(self, "finished", f"max_steps {self.max_steps} reached at step {self.step}: no more commands are "
+                      "executed (the node keeps publishing nothing new; stop it with Ctrl-C)")
             return
         self.monitor.accept()
         if self.mode == "lockstep":

@@ -426,8 +426,9 @@ def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph
     subscription(ros.probe, contract.FEATURES, on_features)
     import threading
 
-    thread = threading.Thread(target=replay, args=(bag, 2.0), kwargs={"topics": {contract.JOINT_STATES}, "quiet": True,
-                                                                      "wait_for_subscribers": 5.0})
+    # the joint states and the robot's reports (the detector publishes a step's features once both are in)
+    thread = threading.Thread(target=replay, args=(bag, 2.0), kwargs={"topics": {contract.JOINT_STATES, contract.STABILITY},
+                                                                      "quiet": True, "wait_for_subscribers": 5.0})
     thread.start()
     ros.spin_until(lambda: len(out) >= 1501 or not thread.is_alive(), 120, "features from the replay")
     thread.join(60)

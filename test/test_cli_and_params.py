@@ -94,7 +94,10 @@ def test_known_parameter_names_are_exactly_those_the_nodes_declare():
     from pv_gait.ros.container import COMPONENTS, component
     from pv_gait.ros.node_support import KNOWN_PARAMETERS
 
+    from pv_gait.core.params import NODE_ONLY_PARAMETERS, PARAMETER_NAMES
+
     assert KNOWN_PARAMETERS == {p.name for name in COMPONENTS for p in component(name).parameters()}
+    assert KNOWN_PARAMETERS == set(PARAMETER_NAMES) | NODE_ONLY_PARAMETERS
 
 
 def test_docs_interfaces_lists_every_parameter_as_the_nodes_declare_them():
@@ -181,6 +184,24 @@ def test_an_integer_is_accepted_for_a_double_parameter(tmp_path):
         assert value == 10.0 and isinstance(value, float)
     finally:
         ros.close()
+
+
+@pytest.mark.ros
+def test_a_bringup_that_fails_at_start_leaves_no_empty_bag(tmp_path):
+    """A robot parameter the robot refuses (a node section of the file): the robot exits 2 at
+    start, bringup says why and exits 1, and the bag the recorder had opened is removed."""
+    import os
+
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    seed: 0\nhexapod_sim:\n  ros__parameters:\n"
+                      "    marker_frame: nowhere\n")
+    out = subprocess.run([sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--steps", "100", "--quiet",
+                          "--params-file", str(params), "--runs-dir", str(tmp_path / "runs"), "--log-dir",
+                          str(tmp_path / "logs"), "--domain-id", os.environ["ROS_DOMAIN_ID"]],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1 and "hexapod_sim exited at start" in out.stderr, out.stdout + out.stderr
+    assert "removed" in out.stdout and not any((tmp_path / "runs").iterdir())
+    assert "must be one of" in (tmp_path / "logs" / "hexapod_sim.log").read_text()
 
 
 def test_bringup_refuses_a_step_count_the_robot_cannot_take(tmp_path):

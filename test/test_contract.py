@@ -29,7 +29,7 @@ def test_a_refilled_message_equals_a_fresh_one(step, alpha, lift, force, vetoed,
     assert contract.odometry_msg(step, x, contract.odometry_msg(old, 5.0)) == contract.odometry_msg(step, x)
     refilled = contract.stability_msg(step, vetoed, start, contract.stability_msg(old, not vetoed, not start))
     assert refilled == contract.stability_msg(step, vetoed, start)
-    assert contract.parse_stability(refilled) == contract.Stability(step, vetoed, start)
+    assert contract.parse_stability(refilled) == contract.Stability(step, vetoed, start, "", 1 if vetoed else 0)
     assert contract.clock_msg(step, contract.clock_msg(old)) == contract.clock_msg(step)
     assert contract.command_msg(step, action, contract.command_msg(old, 63 - action)) == contract.command_msg(step, action)
     assert contract.features_msg(step, names, values, contract.features_msg(old, names, ~values)) == \

@@ -383,3 +383,43 @@ def test_the_readme_three_terminal_example_runs_as_written(tmp_path):
     learner_log = (tmp_path / "2.log").read_text()
     assert "publishes 30 features (K = 6 irrelevant)" in learner_log and "adapting" in learner_log
     assert "layout does not match" not in learner_log
+
+
+def test_a_replay_onto_a_live_graph_is_ignored_and_the_run_learns_as_a_clean_one(tmp_path):
+    """The issue's case: a bag of another run, its steps far ahead of the live robot's,
+    replayed onto the recorded topic names (--namespace '') while a graph runs on the same
+    domain. The learner never acts on the replayed steps (another run id), the robot never
+    executes the replayed commands, and the live run's rewards are the clean run's to the bit."""
+    import json
+    import subprocess
+
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    domain, steps = int(os.environ["ROS_DOMAIN_ID"]), 800
+    recorded_logs = tmp_path / "recorded_logs"
+    recorded_logs.mkdir()
+    (recorded_logs / "hexapod_sim.state").write_text(json.dumps({"step": 3000, "distance_m": 5.0,
+                                                                    "run": f"{time.time_ns() - 10**9:x}"}))
+    bag = tmp_path / "bag"
+    with GraphRun(GraphConfig(steps=3101 + steps, log_dir=recorded_logs, seed=9, record=bag, domain_id=domain,
+                              max_restarts=0, stall_timeout=120.0)) as g:
+        g.follow()
+        g.wait(0.5)
+    live = GraphConfig(steps=steps, log_dir=tmp_path / "live_logs", seed=4, domain_id=domain, max_restarts=0,
+                       stall_timeout=120.0)
+    with GraphRun(live) as g:  # the live robot's run starts now: later than the recorded one
+        while g.log.last_step < 100:  # the graph runs, its learner follows its robot; then the replay starts
+            g.spin_once()
+        replay = subprocess.Popen([sys.executable, "-m", "pv_gait.tools.cli", "replay", str(bag), "--namespace", "",
+                                   "--domain-id", str(domain)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            log = g.follow()
+            g.wait(3.0)  # the live robot stops; the replay goes on: the learner must not follow it
+        finally:
+            replay.wait(60)
+    assert replay.returncode == 0, replay.stderr
+    _, rewards = log.rewards()
+    assert np.array_equal(rewards, run("pv", 4, steps).rewards)
+    learner_log = (tmp_path / "live_logs" / "learner.log").read_text()
+    assert "reports of another run (" in learner_log and "resynchronising" not in learner_log
+    assert ": following run" not in learner_log  # the replayed run (older) is never followed, not even after the end

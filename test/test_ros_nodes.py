@@ -101,6 +101,9 @@ def test_feature_detector_publishes_the_features_of_each_step_and_repeats_them_o
     in_air = np.array([False, False, True, False, False, True])
     msg = contract.model_joint_states(7, positions, in_air)
     ros.publish(contract.JOINT_STATES, msg)
+    ros.spin_for(0.2)
+    assert not out  # not before the robot's report of the step
+    ros.publish(contract.STABILITY, contract.stability_msg(7, False, True, run="r"))
     ros.spin_until(lambda: len(out) >= 1, what="features")
     step, values = contract.parse_features(out[0], feature_names(6))
     expected = FeatureDetector(spawn_rngs(5)["features"], 6).detect(in_air, positions)
@@ -111,8 +114,13 @@ def test_feature_detector_publishes_the_features_of_each_step_and_repeats_them_o
     broken = contract.model_joint_states(8, positions, in_air)
     broken.position[0] = float("nan")
     ros.publish(contract.JOINT_STATES, broken)
+    ros.publish(contract.STABILITY, contract.stability_msg(8, False, False, run="r"))
     ros.spin_for(0.3)
     assert len(out) == 2 and sum(node.monitor.rejected.values()) == 1
+    ros.publish(contract.JOINT_STATES, contract.model_joint_states(9, positions, in_air))
+    ros.publish(contract.STABILITY, contract.stability_msg(9, False, False, run="another run"))  # a replay's
+    ros.spin_for(0.3)
+    assert len(out) == 2  # the joint states of another run's step get no features (and draw no random ones)
 
 
 # -- learner ---------------------------------------------------------------------------

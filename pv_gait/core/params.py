@@ -138,8 +138,20 @@ def params_from_dict(values: dict[str, Any]) -> RunParams:
                      checked.get("handcoded_exploration", 0.0))
 
 
+#: Parameters of the nodes that a run in process has no use for (the robot node's stepping
+#: and markers, the recorder's, the learner node's checkpointing): a parameter file may set
+#: them for the graph, and load_params passes over them. Together with PARAMETER_NAMES they
+#: are the names some pv_gait node declares (test_cli_and_params keeps the two in sync).
+NODE_ONLY_PARAMETERS = frozenset({
+    "mode", "control_rate", "resend_timeout", "max_steps", "state_file", "state_every", "marker_rate", "marker_frame",
+    "friction", "stability_margin", "swing_time", "veto", "output", "chunk_size",
+    "checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag",
+})
+
+
 def load_params(path: "str | Path") -> RunParams:
-    """Read a ROS 2 parameter file (``/**`` or any node name) into RunParams."""
+    """Read a ROS 2 parameter file (``/**`` or any node name) into RunParams; the parameters
+    only nodes use (NODE_ONLY_PARAMETERS) are passed over, any other unknown name refused."""
     path = Path(path)
     try:
         document = yaml.safe_load(path.read_text())
@@ -153,7 +165,7 @@ def load_params(path: "str | Path") -> RunParams:
     for node, section in document.items():
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise ValueError(f"parameter file {path}: entry {node!r} has no 'ros__parameters' mapping")
-        merged.update(section["ros__parameters"])
+        merged.update({k: v for k, v in section["ros__parameters"].items() if k not in NODE_ONLY_PARAMETERS})
     try:
         return params_from_dict(merged)
     except ValueError as exc:

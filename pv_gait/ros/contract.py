@@ -306,6 +306,16 @@ def new_run_id() -> str:
     return f"{time.time_ns():x}"
 
 
+def started_later(run: str, than: str) -> bool:
+    """True unless ``run`` is a run id of new_run_id that started before ``than`` (one of them
+    too): a replay of an older run never qualifies, a robot that started afresh does; ids of
+    another form (a bridge's own) always qualify."""
+    try:
+        return int(run, 16) > int(than, 16)
+    except ValueError:
+        return True
+
+
 def stability_msg(step: int, vetoed: bool, episode_start: bool = False,
                   out: "DiagnosticArray | None" = None, run: str = "") -> DiagnosticArray:
     """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed;

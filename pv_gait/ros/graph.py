@@ -170,7 +170,8 @@ def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
 def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", step0_seen: "Callable[[], bool]",
                 timeout: float = 30.0) -> None:
     """Start the recorder (if any), the robot side and the feature detector, wait
-    until ``step0_seen()`` (this process received step 0, which the robot
+    until ``step0_seen()`` (this process received the robot's first step -- 0, or
+    where a robot restored from its state file continues -- which the robot
     re-publishes while nobody answers, and the recorder reported that it is
     recording), then start the learner. In lockstep nothing advances without
     the learner, so neither the watcher nor the recorder misses a step."""
@@ -289,6 +290,8 @@ class GraphRun:
         self.log = StepLog()
         #: perf_counter() at which the watcher received each step's first odometry (the benchmark's clock).
         self.arrivals: dict[int, float] = {}
+        #: The robot's run followed by the watcher (its first report's run id).
+        self.run: "str | None" = None
         self.recording = False
         self.events: list[str] = []
         self.bag_parts: list[Path] = []
@@ -313,25 +316,47 @@ class GraphRun:
         rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)  # see _spin
         node = Node("pv_gait_bringup")
 
+        # The watcher follows the robot's run as the learner does (docs/interfaces.md, "Run
+        # identity"): a step's odometry is logged once the run's report of that step came, so
+        # a replay or a second robot on the domain never enters the log.
+        pending: dict[int, tuple[float, float]] = {}  # step -> (odometry, arrival) awaiting its report
+
         def on_odom(msg: Any) -> None:
             try:
                 step, x = contract.parse_odometry(msg)
             except contract.ContractError:
                 return
-            self.arrivals.setdefault(step, time.perf_counter())
-            log.add_odometry(step, x)
+            if step in log.vetoed:  # reported already (the report came first): the odometry is the run's
+                self.arrivals.setdefault(step, time.perf_counter())
+                log.add_odometry(step, x)
+                return
+            pending.setdefault(step, (x, time.perf_counter()))
+            if len(pending) > 1000:
+                pending.pop(min(pending))
 
         def on_stability(msg: Any) -> None:
             try:
                 report = contract.parse_stability(msg)
             except contract.ContractError:
                 return
+            if self.run is None:
+                self.run = report.run
+            elif report.run != self.run:
+                if not contract.started_later(report.run, self.run):
+                    return  # an older run: a replay
+                self.run = report.run  # the robot started afresh
             log.add_stability(report.step, report.vetoed, report.episode_start)
+            if report.step in pending:
+                x, arrival = pending.pop(report.step)
+                self.arrivals.setdefault(report.step, arrival)
+                log.add_odometry(report.step, x)
 
         def on_command(msg: Any) -> None:
             try:
                 step, action = contract.parse_command(msg)
             except contract.ContractError:
+                return
+            if contract.command_run(msg) not in ("", self.run):
                 return
             log.add_command(step, action)
 
@@ -381,7 +406,7 @@ class GraphRun:
         recording = self.config.record is not None
         try:
             start_graph(self.processes, self.spin_once,
-                        lambda: 0 in self.log.odometry and 0 in self.log.vetoed and (self.recording or not recording))
+                        lambda: bool(self.log.odometry.keys() & self.log.vetoed.keys()) and (self.recording or not recording))
         except BaseException:
             self.__exit__(None, None, None)
             raise

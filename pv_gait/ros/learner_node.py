@@ -272,7 +272,8 @@ class LearnerNode(Node):
             warn_once(self, "veto level", f"the robot reports step {report.step} as vetoed with level OK: a veto is "
                             "WARN (docs/interfaces.md); the veto is taken (reward -50)")
         if report is not None and self.run is not None and report.run != self.run:
-            if time.monotonic() - self._last_acted < self.FOLLOW_TIMEOUT:
+            if time.monotonic() - self._last_acted < self.FOLLOW_TIMEOUT or not contract.started_later(report.run,
+                                                                                                  self.run):
                 warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}, step "
                                 f"{report.step}) while following run {self.run}: a replay or a second robot on this "
                                 "graph? Ignored, never learned from")

@@ -191,8 +191,6 @@ class InputMonitor:
 
     #: Characters kept of the last offending message of a category.
     DETAIL = 160
-    #: Publishers per topic whose sequence numbers are followed (losses are counted per publisher).
-    STREAMS = 4
 
     def __init__(self, node: Node, period_s: float = 1.0,
                  extra: "Callable[[], dict[str, object]] | None" = None) -> None:
@@ -201,7 +199,7 @@ class InputMonitor:
         self.rejected: Counter[str] = Counter()  # "topic: category" -> count
         self.last: dict[str, str] = {}  # "topic: category" -> the last rejection's message
         self.lost: Counter[str] = Counter()  # topic -> messages dropped by a full reader history
-        self._sequence: dict[str, list[int]] = {}  # topic -> the last sequence number of each publisher seen
+        self._sequence: dict[str, int] = {}  # topic -> the last publication sequence number taken
         self.accepted = 0
         self._pub = publisher(node, contract.DIAGNOSTICS)
         self._period = period_s
@@ -215,26 +213,20 @@ class InputMonitor:
     def sequence(self, topic: str, number: "int | None") -> None:
         """The publication sequence number of a message taken from ``topic``: a gap means the
         reader's history (depth contract.STEP_QOS.depth) was full and dropped the oldest
-        messages of a burst; they are counted. The message info names no publisher, so each
-        number continues the stream (of up to STREAMS publishers) whose last number is the
-        closest below it, and a number below every stream starts a new one: with several
-        publishers the count is a lower bound."""
+        messages of a burst; they are counted. The message info names no publisher, so a gap
+        counts only while the topic has a single publisher (with several, their numbers
+        interleave and nothing is counted: a lower bound, and the learner warns about them)."""
         if number is None:
             return
-        streams = self._sequence.setdefault(topic, [])
-        below = [k for k, last in enumerate(streams) if last < number]
-        if not below:
-            streams.append(number)
-            del streams[: max(0, len(streams) - self.STREAMS)]
+        last = self._sequence.get(topic)
+        self._sequence[topic] = number
+        if last is None or number <= last + 1 or self.node.count_publishers(topic) != 1:
             return
-        k = max(below, key=lambda i: streams[i])
-        gap = number - streams[k] - 1
-        streams[k] = number
-        if gap > 0:
-            self.lost[topic] += gap
-            self.node.get_logger().warning(f"{gap} messages of {topic} lost: the reader's history "
-                                           f"({contract.STEP_QOS.depth}) overflowed in a burst "
-                                           f"({sum(self.lost.values())} lost so far)")
+        gap = number - last - 1
+        self.lost[topic] += gap
+        self.node.get_logger().warning(f"{gap} messages of {topic} lost: the reader's history "
+                                       f"({contract.STEP_QOS.depth}) overflowed in a burst "
+                                       f"({sum(self.lost.values())} lost so far)")
 
     def expect(self, topics: list[str], every: float = 5.0, quiet: "Callable[[], bool] | None" = None) -> None:
         """Log, every ``every`` s in which no input was accepted, what the node waits for: the

@@ -54,9 +54,30 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in graph.codes.items()))
     if followed:
         print("faults: " + ("; ".join(graph.events) if graph.events else "none"))
-    for line, _ in graph.bags():
-        print(line)
+    for line, readable in graph.bags():
+        if not followed and _remove_if_empty(readable):
+            print(f"bag: {readable} held no message; removed (the run failed before its first step)")
+        else:
+            print(line)
     return status or (1 if graph.failed_nodes else 0)
+
+
+def _remove_if_empty(bag: "Path | None") -> bool:
+    """Remove a bag (and the interrupted part it was recovered from) that holds no message."""
+    import shutil
+
+    from pv_gait.ros.bag.rosbag import BagError, bag_info
+
+    if bag is None:
+        return False
+    try:
+        if int(bag_info(bag).get("message_count", 0)) > 0:
+            return False
+    except BagError:
+        return False
+    for directory in {bag, bag.with_name(bag.name.removesuffix("_recovered"))}:
+        shutil.rmtree(directory, ignore_errors=True)
+    return True
 
 
 def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
