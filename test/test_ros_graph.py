@@ -423,3 +423,26 @@ def test_a_replay_onto_a_live_graph_is_ignored_and_the_run_learns_as_a_clean_one
     learner_log = (tmp_path / "live_logs" / "learner.log").read_text()
     assert "reports of another run (" in learner_log and "resynchronising" not in learner_log
     assert ": following run" not in learner_log  # the replayed run (older) is never followed, not even after the end
+
+
+def test_a_killed_container_is_restarted_and_the_composed_run_resumes(tmp_path):
+    """`bringup --composed`: SIGKILL of the container (robot, features and learner at once)
+    after the first checkpoint; the supervisor restarts it, the robot continues its step
+    numbering, the learner resumes from its checkpoint, and the run completes."""
+    from pv_gait.ros.graph import NODE_MODULES
+
+    cmd = [sys.executable, "-m", "pv_gait.tools.cli", "bringup", "--composed", "--steps", "3000", "--quiet",
+           "--stall-timeout", "30", "--domain-id", os.environ["ROS_DOMAIN_ID"], "--log-dir", str(tmp_path / "logs"),
+           "--no-record"]
+    with _bringup(cmd) as proc:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "logs" / "learner.npz").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)  # the first checkpoint (1000 learned transitions)
+        pid = _child_named(proc.pid, NODE_MODULES["container"])
+        assert pid is not None, "no container process"
+        os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, out + err
+    assert "container exited (status -9), restart 1" in out and "steps: 3" in out
+    log = (tmp_path / "logs" / "container.log").read_text()
+    assert "resumed from" in log and "restarted: continuing at step" in log
