@@ -55,7 +55,8 @@ class HexapodSimNode(Node):
                   "again.", 0.01, 60.0),
             Param("reset_every", 200, "New random posture after every this many steps (0: never).", 0, 10**9),
             Param("max_steps", 0, "Stop executing commands after this many steps (0: no limit).", 0, 10**12),
-            Param("state_file", "", "File to keep the step counter and odometry in, to survive a restart; empty: none."),
+            Param("state_file", "", "File to keep the step counter and odometry in, to survive a restart; "
+                  "empty: none."),
             Param("state_every", 100, "Save the state file every this many steps.", 1, 10**9),
             Param("marker_rate", 10.0, "Markers and pose for viewers (/hexapod/markers, /hexapod/pose) per second of "
                   "wall time, off the stepping path; 0: none.", 0.0, 100.0),
@@ -72,7 +73,8 @@ class HexapodSimNode(Node):
         values = declare_all(self, self.parameters())
         seed, rate, timeout, state_file = (values[k] for k in ("seed", "control_rate", "resend_timeout", "state_file"))
         self.mode, self.reset_every, self.max_steps = values["mode"], values["reset_every"], values["max_steps"]
-        self.state_every, self.marker_frame, marker_rate = values["state_every"], values["marker_frame"], values["marker_rate"]
+        self.state_every, self.marker_frame = values["state_every"], values["marker_frame"]
+        marker_rate = values["marker_rate"]
         if state_file:
             check_writable_file(state_file, "state_file")
 

@@ -435,10 +435,9 @@ def features_msg(step: int, names: tuple[str, ...], values: np.ndarray, out: "Jo
 def parse_features(msg: JointState, names: tuple[str, ...]) -> tuple[int, np.ndarray]:
     """(step, bool vector in the order of ``names``); ContractError if the layout differs."""
     if tuple(msg.name) != tuple(names):
+        first = next((k for k, (a, b) in enumerate(zip(msg.name, names)) if a != b), min(len(msg.name), len(names)))
         raise ContractError(f"features: layout does not match the learner's {len(names)} features "
-                            f"(got {len(msg.name)} names, first difference at "
-                            f"{next((k for k, (a, b) in enumerate(zip(msg.name, names)) if a != b), min(len(msg.name), len(names)))})",
-                            "layout")
+                            f"(got {len(msg.name)} names, first difference at {first})", "layout")
     pos = _finite(msg.position, "features")
     if len(pos) != len(names) or not np.all((pos == 0.0) | (pos == 1.0)):
         raise ContractError("features: values must be 0 or 1, one per name", "values")
@@ -495,7 +494,8 @@ def markers_msg(step: int, scene, vetoed: bool, frame: str = "odom") -> MarkerAr
     support = _marker(step, frame, "support", 0, Marker.LINE_STRIP, (0.003, 0.0, 0.0), _SUPPORT)
     vertices = [(x, y, 0.0) for x, y in scene.support]
     support.points = [_point(v) for v in vertices + vertices[:1]]
-    com = _marker(step, frame, "com", 0, Marker.SPHERE, (0.012, 0.012, 0.012), _INSIDE if scene.com_inside else _OUTSIDE)
+    com = _marker(step, frame, "com", 0, Marker.SPHERE, (0.012, 0.012, 0.012),
+                  _INSIDE if scene.com_inside else _OUTSIDE)
     com.pose.position = _point((scene.body[0], scene.body[1], 0.0))
     veto = _marker(step, frame, "veto", 0, Marker.TEXT_VIEW_FACING, (0.0, 0.0, 0.03), _OUTSIDE)
     veto.pose.position = _point((scene.body[0], scene.body[1], scene.body[2] + 0.05))

@@ -406,7 +406,8 @@ class GraphRun:
         recording = self.config.record is not None
         try:
             start_graph(self.processes, self.spin_once,
-                        lambda: bool(self.log.odometry.keys() & self.log.vetoed.keys()) and (self.recording or not recording))
+                        lambda: bool(self.log.odometry.keys() & self.log.vetoed.keys())
+                        and (self.recording or not recording))
         except BaseException:
             self.__exit__(None, None, None)
             raise

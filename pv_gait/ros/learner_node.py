@@ -68,7 +68,8 @@ class LearnerNode(Node):
         super().__init__("learner", **node_kwargs)
         # The robot side owns the postures and the feature detector the random features.
         values = declare_all(self, self.parameters())
-        own = {name: values.pop(name) for name in ("checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag")}
+        own = {name: values.pop(name)
+               for name in ("checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag")}
         params = params_from_dict(values)
         checkpoint, self.checkpoint_every, resume, self.learning = (own[k] for k in ("checkpoint", "checkpoint_every",
                                                                                       "resume", "learn"))
@@ -125,7 +126,8 @@ class LearnerNode(Node):
         if got not in self._refused_layouts:
             self._refused_layouts.add(got)
             self.get_logger().error(
-                f"the feature detector publishes {len(got)} features ({', '.join(got[:3])}, ... {got[-1] if got else ''}), "
+                f"the feature detector publishes {len(got)} features "
+                f"({', '.join(got[:3])}, ... {got[-1] if got else ''}), "
                 f"this learner has learned {self.learned} transitions over {len(self.names)} "
                 f"({', '.join(self.names[:3])}, ... {self.names[-1]}): refusing them; start the learner with "
                 f"n_irrelevant:={k} (and a fresh checkpoint) or the detector with n_irrelevant:={len(self.names) - 24}")
@@ -229,8 +231,8 @@ class LearnerNode(Node):
         self._stale_reports += 1
         if self._stale_reports < self.RESYNC_AFTER:
             return False
-        self.get_logger().warning(f"resynchronising: the robot (run {value.run or '-'}) is at step {step}, this learner "
-                                  f"was at {self.last.step}; continuing from the robot's step as a new episode")
+        self.get_logger().warning(f"resynchronising: the robot (run {value.run or '-'}) is at step {step}, this "
+                                  f"learner was at {self.last.step}; continuing from the robot's step as a new episode")
         self._forget(sorted(self._held))
         self.last, self._stale_reports = None, 0
         return True
@@ -302,10 +304,11 @@ class LearnerNode(Node):
             self.run = self._runs.get(step, "")
         self._stale_reports, self._last_acted = 0, time.monotonic()
         features, odometry = inbox.features[step], inbox.odometry[step]
-        if last is not None and step == last.step + 1 and abs(odometry - last.odometry) > contract.MAX_STEP_DISTANCE_M:
-            warn_once(self, "odometry jump", f"the odometry moved {odometry - last.odometry:+.3f} m from step {last.step} "
-                            f"to {step}: no walking robot covers {contract.MAX_STEP_DISTANCE_M} m in one step; is it in "
-                            "metres (docs/interfaces.md)? The rewards are wrong while it is not")
+        moved = None if last is None or step != last.step + 1 else odometry - last.odometry
+        if moved is not None and abs(moved) > contract.MAX_STEP_DISTANCE_M:
+            warn_once(self, "odometry jump", f"the odometry moved {moved:+.3f} m from step {last.step} to {step}: no "
+                      f"walking robot covers {contract.MAX_STEP_DISTANCE_M} m in one step; is it in metres "
+                      "(docs/interfaces.md)? The rewards are wrong while it is not")
         if last is not None and step == last.step + 1 and not inbox.episode_start[step] and self.learning:
             r = reward_from_odometry(last.odometry, odometry, inbox.vetoed[step])
             self.learner.learn(last.features, last.action, r, features)

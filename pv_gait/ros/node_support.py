@@ -248,7 +248,8 @@ class InputMonitor:
                         + (" On another host it cannot be found with the LOCALHOST range: use SUBNET, or "
                            "ROS_STATIC_PEERS=<its address> (docs/deployment.md)" if scope == "LOCALHOST" else ""))
             self.node.get_logger().warning(
-                f"waiting: no input for {every:g} s from {matched}; ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
+                f"waiting: no input for {every:g} s from {matched}; "
+                f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
                 f"ROS_AUTOMATIC_DISCOVERY_RANGE={scope}"
                 + (f", ROS_STATIC_PEERS={os.environ['ROS_STATIC_PEERS']}" if os.environ.get("ROS_STATIC_PEERS") else "")
                 + hint)
@@ -336,7 +337,8 @@ def parameters_table(params: "tuple[Param, ...] | list[Param]") -> str:
     """The parameters as an aligned text table: name, type, default, range, description."""
     rows = [(p.name, p.type_name, p.default_text, p.range_text, p.description) for p in params]
     widths = [max(len(r[k]) for r in rows + [("name", "type", "default", "range", "")]) for k in range(4)]
-    lines = ["  " + "  ".join(h.ljust(w) for h, w in zip(("name", "type", "default", "range"), widths)) + "  description"]
+    header = ("name", "type", "default", "range")
+    lines = ["  " + "  ".join(h.ljust(w) for h, w in zip(header, widths)) + "  description"]
     lines += ["  " + "  ".join(v.ljust(w) for v, w in zip(r[:4], widths)) + "  " + r[4] for r in rows]
     return "\n".join(lines)
 

@@ -97,14 +97,15 @@ def render_animation(run: StepLog, legs: dict, steps: list[int], path: Path, fps
         x0 = view.body[0]
         if len(view.support) >= 3:
             ax.add_patch(plt.Polygon(view.support, closed=True, alpha=0.25, color="tab:blue", zorder=0))
-        ax.add_patch(plt.Rectangle((x0 - 0.085, -0.02), 0.17, 0.04, fill=False, edgecolor="0.35", linewidth=1.5, zorder=1))
+        ax.add_patch(plt.Rectangle((x0 - 0.085, -0.02), 0.17, 0.04, fill=False, edgecolor="0.35", linewidth=1.5,
+                                   zorder=1))
         for j, name in enumerate(LEGS):
             color = "tab:green" if view.on_ground[j] else "tab:orange"
             ax.plot(*zip(view.hips[j][:2], view.feet[j][:2]), color=color, linewidth=2, zorder=2)
             ax.plot(*view.feet[j][:2], "o", markersize=8, color=color, zorder=3,
                     markerfacecolor=color if view.on_ground[j] else "white")
-            ax.annotate(name, view.feet[j][:2], textcoords="offset points", xytext=(0, 7 if view.feet[j][1] > 0 else -12),
-                        ha="center", fontsize=6)
+            ax.annotate(name, view.feet[j][:2], textcoords="offset points",
+                        xytext=(0, 7 if view.feet[j][1] > 0 else -12), ha="center", fontsize=6)
         ax.plot(x0, 0.0, "X", markersize=9, color="tab:green" if view.com_inside else "tab:red", zorder=4)
         vetoed = " - vetoed" if run.vetoed.get(k) else ""
         ax.set_title(f"step {k}: {run.odometry[k]:.3f} m{vetoed}", fontsize=8)

@@ -227,7 +227,8 @@ def markdown(r: dict[str, Any]) -> str:
                   "executor (pv_gait.ros.lean_executor, or rclpy's SingleThreadedExecutor).", "",
                   ]
         lines += markdown_table(
-            ("case", "executor", "steps/s", "p50 ms", "p99 ms", "ping-pong before", "/ ping-pong", "peak RSS per process (MiB)"),
+            ("case", "executor", "steps/s", "p50 ms", "p99 ms", "ping-pong before", "/ ping-pong",
+             "peak RSS per process (MiB)"),
             [(case, v.get("executor", "rclpy"), f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
               f"{v.get('pingpong_round_trips_per_s', pp['round_trips_per_s']):,.0f}",
               f"{v.get('ratio_to_pingpong', v['steps_per_s'] / pp['round_trips_per_s']):.2f}",

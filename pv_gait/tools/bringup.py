@@ -37,7 +37,8 @@ def cmd_bringup(args: argparse.Namespace) -> int:
                          stall_timeout=args.stall_timeout, progress=not args.quiet, composed=args.composed)
     graph = GraphRun(config)
     layout = "one container process" if args.composed else "one process per node"
-    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {config.robot} ({layout}), "
+    print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {config.robot} "
+          f"({layout}), "
           f"ROS_DOMAIN_ID={graph.env.get('ROS_DOMAIN_ID', '0')}, node logs in {log_dir}")
     status, followed = 0, False
     try:

@@ -51,7 +51,8 @@ def cmd_params_doc(args: argparse.Namespace) -> int:
         return 0
     if args.check:
         if updated != text:
-            print(f"{path}: the parameter tables differ from the nodes' (run pv-gait params-doc --write)", file=sys.stderr)
+            print(f"{path}: the parameter tables differ from the nodes' (run pv-gait params-doc --write)",
+                  file=sys.stderr)
             return 1
         print(f"{path}: the parameter tables match the nodes'")
         return 0
