@@ -22,6 +22,19 @@ def test_shipped_parameter_files_load_with_the_paper_s_values():
     assert load_params(config_dir() / "irrelevant_features.yaml").task.n_irrelevant == 6
 
 
+def test_the_code_defaults_are_the_paper_s_values():
+    """The dataclass defaults themselves (used by every run that passes no file) are pinned,
+    not only the shipped file: a changed default would move every in-process result."""
+    from pv_gait.core.learners import PVConfig, QConfig
+    from pv_gait.core.task import TaskConfig
+
+    assert PVConfig() == PVConfig(gamma=0.9, beta=0.99, eta=10, delta=10.0, tau=3, mu=124, lam=0.95,
+                                  generate_views=True)
+    assert QConfig() == QConfig(alpha=0.1, epsilon=0.1, gamma=0.9)
+    assert (TaskConfig().n_irrelevant, TaskConfig().irrelevant_rate, TaskConfig().reset_every) == (0, 0.5, 200)
+    assert load_params(config_dir() / "paper.yaml").pv == PVConfig()
+
+
 def test_config_is_found_in_the_source_tree():
     assert config_dir() == ROOT / "config" or (config_dir() / "paper.yaml").is_file()
 
@@ -74,9 +87,9 @@ def test_cli_errors_are_one_line_without_traceback(tmp_path):
 
 
 def test_soak_smoke_reports_memory_and_view_cap(capsys):
-    assert main(["soak", "--steps", "4000", "--chunk", "1000"]) in (0, 1)
+    assert main(["soak", "--steps", "4000", "--chunk", "1000"]) == 0  # flat memory and the cap held (measured +0.0%)
     out = capsys.readouterr().out
-    assert "RSS" in out and "views within the cap: True" in out
+    assert "RSS" in out and "views within the cap: True" in out and "-> flat" in out
 
 
 # -- node parameters: one list per node, its --help, docs/interfaces.md, refusals -------------------

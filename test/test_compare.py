@@ -25,7 +25,8 @@ def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
     pv = rows[(0, "pv")]
     assert len(pv["curve_mean"]) == 20 and pv["seeds"] == 2 and pv["memory"]["values"] == 23808
     assert rows[(2, "qlearning")]["memory"]["values"] == 2 ** 14 * 64
-    assert -50.0 <= pv["greedy_mean"] <= 50.0 and pv["seconds_median"] > 0
+    # greedy after 2,000 steps, 2 seeds: measured -4.41; random commands score -41, the worst command -50
+    assert pv["greedy_mean"] > -20.0 and pv["seconds_median"] > 0
     assert (tmp_path / "plots" / "compare_k0.png").stat().st_size > 0 and (tmp_path / "plots" / "compare_k2.png").exists()
     assert "| pv | paper |" in (tmp_path / "c.md").read_text()
     assert "![curves](plots/compare_k0.png)" in (tmp_path / "c.md").read_text()  # relative to the markdown

@@ -1,34 +1,61 @@
-"""Statistical learning test, small enough for CI: PV clearly learns, Q-learning does not yet."""
+"""Statistical learning test, small enough for CI, with bounds that a broken learner fails.
+
+Measured with these seeds (4 seeds, 8,000 steps, average over the last 2,000):
+PV 14.30 (6.65, 9.47, 20.78, 20.29), Q-learning 1.76; random commands about
+-41 (greedy-evaluation protocol) and -25 online. PV variants with a broken
+part end far below the bound: no view generation -3.70, beta 0.5 -8.42,
+eta 1 -12.22, gamma 0 (no bootstrapping) 3.09. The greedy policy after
+training (learning off, 2,000 fresh steps, compare.evaluate): PV 9.62
+(6.70, 1.97, 17.38, 12.44); all-descend scores 0.02, random -41.2, the
+worst command -50.
+"""
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
-from pv_gait.core.runner import run
+from pv_gait.core.runner import RunResult, run
 
 SEEDS = range(4)
 STEPS = 8000
 
 
+@cache
+def trained(algorithm: str, seed: int) -> RunResult:
+    return run(algorithm, seed, STEPS)
+
+
 def final_average(algorithm: str) -> float:
-    return float(np.mean([run(algorithm, seed, STEPS).rewards[-2000:].mean() for seed in SEEDS]))
+    return float(np.mean([trained(algorithm, seed).rewards[-2000:].mean() for seed in SEEDS]))
 
 
-def test_pv_beats_q_learning_and_a_fixed_threshold_on_a_short_horizon():
+def test_pv_learns_well_above_its_broken_variants_and_q_learning():
     pv, q = final_average("pv"), final_average("qlearning")
-    # Measured with these seeds: PV about 12.0, Q-learning about 1.2, random
-    # commands about -25. A learner that stopped learning or a broken update
-    # stays near the random level.
-    assert pv > 5.0
-    assert pv > q + 5.0
+    assert pv > 10.0  # measured 14.30; the broken variants of the docstring end at 3.09 or below
+    assert pv > q + 8.0  # Q-learning 1.76
 
 
-def test_random_commands_are_far_below_the_learners():
-    rng = np.random.default_rng(0)
+def test_the_greedy_policy_after_training_walks():
+    """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random."""
+    from pv_gait.tools.compare import GreedyPolicy, evaluate
+
+    scores = []
+    for seed in SEEDS:
+        policy = GreedyPolicy(trained("pv", seed).learner)
+        scores.append(evaluate(lambda obs: policy.act(obs.view(bool)), 0, seed))
+    assert np.mean(scores) > 4.0  # measured 9.62; all-descend 0.02, random -41.2
+    assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
+
+
+def test_random_commands_are_far_below_the_trained_learner():
     from pv_gait.core.seeding import spawn_rngs
     from pv_gait.core.task import GaitTask
 
+    rng = np.random.default_rng(0)
     rngs = spawn_rngs(0)
     task = GaitTask(rngs["robot"], rngs["features"])
     rewards = [task.step(int(rng.integers(64)))[0] for _ in range(4000)]
     assert np.mean(rewards) < -15.0
+    assert np.mean(rewards) < final_average("pv") - 30.0
