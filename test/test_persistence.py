@@ -29,6 +29,39 @@ def test_a_loaded_checkpoint_continues_exactly_like_the_original(tmp_path, algor
     assert np.array_equal(continue_run(trained, 7, 1500), continue_run(loaded, 7, 1500))
 
 
+#: Attributes that are caches of other state, rebuilt on demand (never saved).
+CACHES = {"_structure", "_observed_cache", "_version", "_cache"}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b,
+                                                                                                          equal_nan=True)
+    if isinstance(a, np.random.Generator):
+        return isinstance(b, np.random.Generator) and a.bit_generator.state == b.bit_generator.state
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return type(a) is type(b) and a == b
+
+
+@pytest.mark.parametrize("algorithm, steps, kwargs", [("pv", 4000, {}), ("pr", 1200, {}), ("qlearning", 2000, {}),
+                                                      ("handcoded", 300, {"handcoded_exploration": 0.3})])
+def test_a_checkpoint_restores_every_attribute_of_the_learner(tmp_path, algorithm, steps, kwargs):
+    """Every attribute -- statistics, parents, creation errors, scores, the redundancy cache,
+    the generated/removed counters, the random state, the configuration -- but the caches."""
+    from pv_gait.core.learners import make_learner
+
+    learner = make_learner(algorithm, 0, spawn_rngs(2)["learner"], **kwargs)
+    trained = run(algorithm, 2, steps, learner=learner).learner
+    loaded, _ = load_checkpoint(save_checkpoint(trained, tmp_path / "c.npz"))
+    assert type(loaded) is type(trained)
+    differ = [name for name, value in vars(trained).items()
+              if name not in CACHES and not _same(value, vars(loaded).get(name, "<missing>"))]
+    assert differ == []
+    assert set(vars(loaded)) == set(vars(trained))
+    assert np.array_equal(continue_run(trained, 7, 500), continue_run(loaded, 7, 500))
+
+
 def test_pv_checkpoint_restores_views_statistics_and_counters(tmp_path):
     pv = run("pv", 2, 4000).learner
     loaded, _ = load_checkpoint(save_checkpoint(pv, tmp_path / "pv.npz"))
@@ -98,7 +131,7 @@ def test_damaged_foreign_and_incompatible_checkpoints_are_refused_clearly(tmp_pa
     np.savez(tmp_path / "bad.npz", **dict(arrays, records=records))
     with pytest.raises(CheckpointError, match="confidence indices"):
         load_checkpoint(tmp_path / "bad.npz")
-    assert entries  # the good file was a real zip archive
+    assert "meta.npy" in entries and "records.npy" in entries  # the good file was a real archive of the arrays
 
 
 def test_a_refused_checkpoint_is_kept_aside_not_overwritten(tmp_path):

@@ -79,7 +79,8 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
                     rules_removed=learner.rules_removed, rng=_rng_state(learner.rng))
         arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
-        meta.update(kind="handcoded")
+        meta.update(kind="handcoded", exploration=learner.exploration,
+                    rng=None if learner.rng is None else _rng_state(learner.rng))
     else:
         raise TypeError(f"cannot checkpoint a {type(learner).__name__}")
     return meta, arrays
@@ -225,7 +226,10 @@ def load_checkpoint(path: str | Path) -> tuple[Learner, dict]:
         elif kind == "pr":
             learner = _build_pr(meta, arrays)
         elif kind == "handcoded":
-            learner = HandCodedGait(int(meta["n_features"]), int(meta["n_actions"]))
+            exploration, rng = float(meta.get("exploration", 0.0)), meta.get("rng")
+            _need(0.0 <= exploration <= 1.0, f"exploration {exploration} outside [0, 1]")
+            learner = HandCodedGait(int(meta["n_features"]), int(meta["n_actions"]), exploration,
+                                    None if rng is None else _restore_rng(rng))
         else:
             raise ValueError(f"unknown learner kind {kind!r}")
         return learner, meta.get("extra", {})
