@@ -169,13 +169,29 @@ def test_alpha_balance_restores_zero_sum_when_within_joint_limits():
 
 
 def test_a_landing_leg_neither_supports_nor_propels():
+    """Tripod A in the air at +X, tripod B on the ground at -10 (the sum is not zero, as after
+    joint limits clipped a move): all descend. With the landing rule only B pushes, by the
+    whole alpha-balance 15; if the landing legs pushed too, the six would share it (7.5)."""
+    robot = model(0)
+    in_air = [bool(TRIPOD_A >> j & 1) for j in range(6)]
+    robot.set_state([25.0 if up else -10.0 for up in in_air], in_air)
+    after_land = robot.step(0)
+    assert not after_land.vetoed and after_land.advance == pytest.approx(15.0)
+    assert not robot.in_air.any()
+    assert robot.positions[np.array(in_air)] == pytest.approx([25.0] * 3)  # landed where they were
+    assert robot.positions[~np.array(in_air)] == pytest.approx([-25.0] * 3)
+
+
+def test_tripod_b_right_after_tripod_a_is_vetoed_and_changes_nothing():
+    """With tripod A in the air, lifting tripod B would leave no foot on the ground."""
     robot = model(0)
     robot.reset(TRIPOD_POSTURE)
-    robot.step(TRIPOD_A)  # A in the air at +X, B at -X
-    after_land = robot.step(0)  # A lands; B alone supports, already balanced
-    assert after_land.advance == 0.0
-    # Without the landing rule A would push too and "all descend" could earn 25 here.
-    assert not robot.in_air.any()
+    assert not robot.step(TRIPOD_A).vetoed
+    before = (robot.positions.copy(), robot.in_air.copy())
+    result = robot.step(TRIPOD_B)
+    assert result.vetoed and result.advance == 0.0
+    assert np.array_equal(robot.positions, before[0]) and np.array_equal(robot.in_air, before[1])
+    assert not robot.step(0).vetoed and not robot.step(TRIPOD_B).vetoed  # after landing, B may step
 
 
 def test_same_seed_same_trajectory():
