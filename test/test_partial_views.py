@@ -277,3 +277,47 @@ def test_no_empty_or_duplicate_view_ever_appears_in_a_long_run():
         for p in pv.parents[s]:
             if p >= 0:
                 assert pv.in_use[p] and not np.any(pv.masks[p] & ~pv.masks[s])
+
+
+# -- driven through learn() only, from a fresh learner -----------------------------
+
+def test_confidence_saturates_at_beta_through_consistent_updates_only():
+    """The same transition again and again (gamma 0: the target is the reward): the index
+    of every observed view rises by one per update until eta, the confidence reaches beta
+    and stays there, q is the reward, and the other action is never touched."""
+    pv = learner(n_actions=2, eta=5, gamma=0.0, generate_views=False)
+    observed = pv.observed(feats(0, 2))
+    indices = []
+    for _ in range(9):
+        pv.learn(feats(0, 2), 0, reward=10.0, next_features=feats(1))
+        indices.append(pv.i[observed, 0].tolist())
+    assert indices == [[k, k] for k in (1, 2, 3, 4, 5, 5, 5, 5, 5)]
+    assert np.all(pv.c[observed, 0] == pv.config.beta) and np.allclose(pv.q[observed, 0], 10.0)
+    assert np.all(pv.i[:, 1] == 0) and np.all(pv.q[:, 1] == 0.0)  # action 1 was never taken
+    unobserved = np.setdiff1d(np.arange(pv.n_features), observed)
+    assert np.all(pv.i[unobserved] == 0)
+
+
+def test_a_surprise_lowers_the_index_through_learning():
+    """After saturating, a target far outside the interval moves the index down by one."""
+    pv = learner(n_actions=1, eta=5, gamma=0.0, generate_views=False)
+    for _ in range(8):
+        pv.learn(feats(1), 0, reward=10.0, next_features=feats(2))
+    assert pv.i[1, 0] == 5
+    pv.learn(feats(1), 0, reward=-50.0, next_features=feats(2))
+    assert pv.i[1, 0] == 4 and pv.q[1, 0] < 10.0
+
+
+def test_views_generated_on_a_surprise_are_eliminated_once_they_merely_copy_their_components():
+    """A constant world: the first update surprises (error 10 > delta), so conjunctions are
+    generated; they learn exactly what their components learn, become redundant once
+    confident, and are eliminated by learning alone, leaving the order-1 views."""
+    pv = learner(n_actions=1, eta=3, gamma=0.0, delta=5.0, lam=0.95)
+    pv.learn(feats(0, 1, 2), 0, reward=10.0, next_features=feats(3))
+    assert pv.views_generated >= 1 and pv.n_views > pv.n_features
+    generated = pv.views_generated
+    for _ in range(12):
+        pv.learn(feats(0, 1, 2), 0, reward=10.0, next_features=feats(3))
+    assert pv.views_generated == generated  # nothing surprising any more: no new views
+    assert pv.views_removed == generated and pv.n_views == pv.n_features
+    assert pv.in_use[: pv.n_features].all()
