@@ -57,24 +57,28 @@ def cmd_bringup(args: argparse.Namespace) -> int:
         print("faults: " + ("; ".join(graph.events) if graph.events else "none"))
     for line, readable in graph.bags():
         if not followed and _remove_if_empty(readable):
-            print(f"bag: {readable} held no message; removed (the run failed before its first step)")
+            print(f"bag: {readable} held no step of the robot; removed (the run failed before its first step)")
         else:
             print(line)
     return status or (1 if graph.failed_nodes else 0)
 
 
 def _remove_if_empty(bag: "Path | None") -> bool:
-    """Remove a bag (and the interrupted part it was recovered from) that holds no message."""
+    """Remove a bag (and the interrupted part it was recovered from) that holds no step of the
+    robot (no odometry: at most the nodes' /diagnostics of a start that failed)."""
     import shutil
 
+    from pv_gait.ros import contract
     from pv_gait.ros.bag.rosbag import BagError, bag_info
 
     if bag is None:
         return False
     try:
-        if int(bag_info(bag).get("message_count", 0)) > 0:
-            return False
-    except BagError:
+        counts = {t["topic_metadata"]["name"]: int(t["message_count"])
+                  for t in bag_info(bag).get("topics_with_message_count", [])}
+    except (BagError, KeyError, TypeError, ValueError):
+        return False
+    if counts.get(contract.ODOMETRY, 0) > 0:
         return False
     for directory in {bag, bag.with_name(bag.name.removesuffix("_recovered"))}:
         shutil.rmtree(directory, ignore_errors=True)
