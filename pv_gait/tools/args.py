@@ -37,26 +37,26 @@ nonnegative_int = int_at_least(0, "a non-negative integer")
 graph_steps = int_at_least(1, "a number of steps in 1..10^12", 10**12)
 
 
-def positive_number(text: str) -> float:
-    """A finite number > 0 (not nan, not inf)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive, finite number, got {text!r}")
-    return value
+def positive_finite(name: str, noun: str) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0 (not nan, not inf); ``name`` and ``noun`` word
+    the errors ("expected <name>, got ..." and "expected a positive, finite <noun>, got ...")."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {name}, got {text!r}") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"expected a positive, finite {noun}, got {text!r}")
+        return value
+
+    return parse
 
 
-def positive_seconds(text: str) -> float:
-    """A finite number of seconds > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive, finite number of seconds, got {text!r}")
-    return value
+#: A finite number > 0.
+positive_number = positive_finite("a positive number", "number")
+#: A finite number of seconds > 0.
+positive_seconds = positive_finite("a number of seconds", "number of seconds")
 
 
 def add_domain_id_argument(parser: argparse.ArgumentParser, what: str = "") -> None:
