@@ -150,10 +150,9 @@ class ContractError(ValueError):
 
 def step_stamp(step: int) -> Time:
     """header.stamp of control step ``step``."""
-    if step < 0:
-        raise ContractError(f"step must be >= 0, got {step}", "stamp")
-    ns = step * STEP_PERIOD_NS
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    stamp = Time()
+    _stamp(stamp, step)
+    return stamp
 
 
 def _stamp(stamp: Time, step: int) -> None:
@@ -223,18 +222,26 @@ class LegStates:
         return self.foot_force < CONTACT_THRESHOLD
 
 
+def _joint_state(out: "JointState | None", step: int, frame_id: str, names: tuple[str, ...]) -> JointState:
+    """``out`` (or a new JointState naming ``names``) with frame ``frame_id`` and the stamp of
+    ``step``: the part every JointState builder of the contract shares; the caller fills in
+    the values."""
+    msg = out
+    if msg is None:
+        msg = JointState()
+        msg.name = list(names)
+    msg.header.frame_id = frame_id
+    _stamp(msg.header.stamp, step)
+    return msg
+
+
 def joint_states_msg(step: int, alpha: np.ndarray, lift: np.ndarray, foot_force: np.ndarray,
                      out: "JointState | None" = None) -> JointState:
     """JointState of the 12 joints: positions (rad), effort of the lift joints = foot force (N).
 
     ``out``: a message made by this function before, filled in again (a publisher's own
     message: publish copies it, so the next step may reuse it; saves the construction)."""
-    msg = out
-    if msg is None:
-        msg = JointState()
-        msg.header.frame_id = "base_link"
-        msg.name = list(JOINTS)
-    _stamp(msg.header.stamp, step)
+    msg = _joint_state(out, step, "base_link", JOINTS)
     msg.position = np.concatenate([alpha, lift]).astype(float).tolist()
     msg.effort = [0.0] * N_LEGS + np.asarray(foot_force, dtype=float).tolist()
     return msg
@@ -393,12 +400,7 @@ def command_msg(step: int, action: int, out: "JointState | None" = None, run: st
     ``run``: the run id of the robot's reports answered, carried as header.frame_id
     ``run:<id>`` so that a robot executes no command meant for another run (a replay, a
     second robot); without it frame_id is "base_link". ``out``: as for joint_states_msg."""
-    msg = out
-    if msg is None:
-        msg = JointState()
-        msg.name = list(LEGS)
-    msg.header.frame_id = RUN_PREFIX + run if run else "base_link"
-    _stamp(msg.header.stamp, step)
+    msg = _joint_state(out, step, RUN_PREFIX + run if run else "base_link", LEGS)
     msg.position = [float(action >> j & 1) for j in range(N_LEGS)]
     return msg
 
@@ -422,12 +424,7 @@ def parse_command(msg: JointState) -> tuple[int, int]:
 def features_msg(step: int, names: tuple[str, ...], values: np.ndarray, out: "JointState | None" = None) -> JointState:
     """The binary feature vector of ``step``, self-describing: name = feature names, position = 0/1
     (``out``: a message of the same ``names`` made by this function, as for joint_states_msg)."""
-    msg = out
-    if msg is None:
-        msg = JointState()
-        msg.header.frame_id = "features"
-        msg.name = list(names)
-    _stamp(msg.header.stamp, step)
+    msg = _joint_state(out, step, "features", names)
     msg.position = np.asarray(values, dtype=float).tolist()
     return msg
 
