@@ -323,6 +323,17 @@ def started_later(run: str, than: str) -> bool:
         return True
 
 
+def run_verdict(followed: "str | None", run: str, silent_s: float, timeout_s: float) -> str:
+    """What a node following the robot run ``followed`` makes of a report of run ``run``:
+    "ours" (the run followed, or none followed yet), "switch" (the run followed has been
+    silent for ``timeout_s`` and ``run`` started later: a robot started afresh) or "foreign"
+    (a replay, a second robot: ignored). The learner, the feature detector and the bringup
+    watcher all decide with it."""
+    if followed is None or run == followed:
+        return "ours"
+    return "switch" if silent_s >= timeout_s and started_later(run, followed) else "foreign"
+
+
 def stability_msg(step: int, vetoed: bool, episode_start: bool = False,
                   out: "DiagnosticArray | None" = None, run: str = "") -> DiagnosticArray:
     """DiagnosticArray with one status: OK when stable, WARN when the command was vetoed;

@@ -92,11 +92,12 @@ class FeatureDetectorNode(Node):
         except contract.ContractError:
             return
         now = time.monotonic()
-        if self.run is not None and report.run != self.run:
-            if now - self._run_seen < self.FOLLOW_TIMEOUT or not contract.started_later(report.run, self.run):
-                warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}) while "
-                          f"following run {self.run}: its joint states get no features")
-                return
+        verdict = contract.run_verdict(self.run, report.run, now - self._run_seen, self.FOLLOW_TIMEOUT)
+        if verdict == "foreign":
+            warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}) while "
+                      f"following run {self.run}: its joint states get no features")
+            return
+        if verdict == "switch":
             self.get_logger().warning(f"run {self.run} silent for {self.FOLLOW_TIMEOUT} s: following run {report.run}")
             self._restart_numbering()
         self.run, self._run_seen = report.run, now

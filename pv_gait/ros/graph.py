@@ -20,6 +20,7 @@ run the graph through it.
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 import signal
 import subprocess
@@ -339,12 +340,9 @@ class GraphRun:
                 report = contract.parse_stability(msg)
             except contract.ContractError:
                 return
-            if self.run is None:
-                self.run = report.run
-            elif report.run != self.run:
-                if not contract.started_later(report.run, self.run):
-                    return  # an older run: a replay
-                self.run = report.run  # the robot started afresh
+            if contract.run_verdict(self.run, report.run, math.inf, 0.0) == "foreign":
+                return  # an older run: a replay
+            self.run = report.run  # the first report's run, or a robot that started afresh
             log.add_stability(report.step, report.vetoed, report.episode_start)
             if report.step in pending:
                 x, arrival = pending.pop(report.step)

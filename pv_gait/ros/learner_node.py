@@ -203,6 +203,10 @@ class LearnerNode(Node):
         except contract.ContractError as exc:
             self.monitor.reject(topic, exc)
             return
+        self._take(topic, step, value, add)
+
+    def _take(self, topic: str, step: int, value: Any, add: Callable[[int, Any], None]) -> None:
+        """A parsed message of ``step`` into the inbox with ``add(step, value)``, then try to act."""
         if self.last is not None and step < self.last.step:
             if not self._resynchronise(topic, step, value):
                 self.monitor.reject(topic, "stale step")
@@ -250,43 +254,49 @@ class LearnerNode(Node):
                             "graph; the robot executes the first command of each step, whoever sent it")
 
     def on_features(self, msg) -> None:
-        if tuple(msg.name) != self.names:
-            self._other_layout(msg)  # adapts if nothing was learned yet; the parse below then accepts the message
-        self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), self.inbox.add_features, msg)
+        try:
+            step, values = contract.parse_features(msg, self.names)
+        except contract.ContractError as exc:
+            # another layout: adapted to if nothing was learned yet, then read with it
+            if exc.category != "layout" or not self._other_layout(msg):
+                self.monitor.reject(contract.FEATURES, exc)
+                return
+            self._receive(contract.FEATURES, lambda m: contract.parse_features(m, self.names), self.inbox.add_features,
+                          msg)
+            return
+        self._take(contract.FEATURES, step, values, self.inbox.add_features)
 
     def on_odometry(self, msg) -> None:
         self._receive(contract.ODOMETRY, contract.parse_odometry, self.inbox.add_odometry, msg)
 
     def on_stability(self, msg) -> None:
-        def parse(m: Any) -> tuple[int, contract.Stability]:
-            report = contract.parse_stability(m)
-            return report.step, report
+        try:
+            report = contract.parse_stability(msg)
+        except contract.ContractError as exc:
+            self.monitor.reject(contract.STABILITY, exc)
+            return
+        if report.vetoed and report.level == 0:
+            warn_once(self, "veto level", f"the robot reports step {report.step} as vetoed with level OK: a veto is "
+                            "WARN (docs/interfaces.md); the veto is taken (reward -50)")
+        verdict = contract.run_verdict(self.run, report.run, time.monotonic() - self._last_acted, self.FOLLOW_TIMEOUT)
+        if verdict == "foreign":
+            warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}, step "
+                            f"{report.step}) while following run {self.run}: a replay or a second robot on this "
+                            "graph? Ignored, never learned from")
+            self.monitor.reject(contract.STABILITY, contract.ContractError(
+                f"stability: run {report.run!r} is not the run followed ({self.run!r})", "foreign run"))
+            return
+        if verdict == "switch":
+            self.get_logger().warning(f"run {self.run} silent for {self.FOLLOW_TIMEOUT} s: following run {report.run} "
+                                      f"from step {report.step} as a new episode")
+            self.run, self.last = report.run, None
+            self._forget(sorted(self._held))
 
         def add(step: int, report: contract.Stability) -> None:
             self.inbox.add_stability(step, report.vetoed, report.episode_start)
             self._runs.setdefault(step, report.run)
 
-        try:
-            report = contract.parse_stability(msg)
-        except contract.ContractError:
-            report = None  # _receive counts it
-        if report is not None and report.vetoed and report.level == 0:
-            warn_once(self, "veto level", f"the robot reports step {report.step} as vetoed with level OK: a veto is "
-                            "WARN (docs/interfaces.md); the veto is taken (reward -50)")
-        if report is not None and self.run is not None and report.run != self.run:
-            if time.monotonic() - self._last_acted < self.FOLLOW_TIMEOUT or not contract.started_later(report.run,
-                                                                                                  self.run):
-                warn_once(self, f"run {report.run}", f"reports of another run ({report.run or 'no run id'}, step "
-                                f"{report.step}) while following run {self.run}: a replay or a second robot on this "
-                                "graph? Ignored, never learned from")
-                self.monitor.reject(contract.STABILITY, contract.ContractError(
-                    f"stability: run {report.run!r} is not the run followed ({self.run!r})", "foreign run"))
-                return
-            self.get_logger().warning(f"run {self.run} silent for {self.FOLLOW_TIMEOUT} s: following run {report.run} "
-                                      f"from step {report.step} as a new episode")
-            self.run, self.last = report.run, None
-            self._forget(sorted(self._held))
-        self._receive(contract.STABILITY, parse, add, msg)
+        self._take(contract.STABILITY, report.step, report, add)
 
     # -- the control step ---------------------------------------------------------
     def _advance(self, step: int) -> None:
