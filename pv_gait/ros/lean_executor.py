@@ -74,15 +74,14 @@ class LeanExecutor(SingleThreadedExecutor):
         clients = [c for n in nodes for c in n.clients]
         waitables = [w for n in nodes for w in n.waitables]
         guards = [g for n in nodes for g in n.guards] + [self._guard, self._sigint_gc]
-        events = sum(w.get_num_entities().num_events for w in waitables)
-        extra = [0, 0, 0, 0, 0]  # waitables may hold entities of other kinds too
+        extra = [0, 0, 0, 0, 0, 0]  # waitables hold entities of their own (QoS events, and others)
         for w in waitables:
             count = w.get_num_entities()
             for k, n in enumerate((count.num_subscriptions, count.num_guard_conditions, count.num_timers,
-                                   count.num_clients, count.num_services)):
+                                   count.num_clients, count.num_services, count.num_events)):
                 extra[k] += n
         self._wait_set = _rclpy.WaitSet(len(subs) + extra[0], len(guards) + extra[1], len(timers) + extra[2],
-                                        len(clients) + extra[3], len(services) + extra[4], events,
+                                        len(clients) + extra[3], len(services) + extra[4], extra[5],
                                         self._context.handle)
         self._entities = {"subscription": subs, "timer": timers, "service": services, "client": clients,
                           "guard_condition": guards, "waitable": waitables}

@@ -374,7 +374,7 @@ def params_file_problem(argv: list[str]) -> "str | None":
         if path is None:
             return "--params-file needs a file name"
         try:
-            data = yaml.safe_load(open(path, encoding="utf-8"))
+            data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
         except OSError as exc:
             return f"--params-file {path}: {exc.strerror}"
         except yaml.YAMLError as exc:

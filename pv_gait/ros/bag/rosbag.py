@@ -297,6 +297,11 @@ class RecoveryReport:
         return out
 
 
+def _flat(record: object) -> list:
+    """The records of a chunk (its CRC checked: raises if it is damaged), or the record itself."""
+    return breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
+
+
 def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryReport:
     """Copy every message of the complete records of a (truncated or damaged) bag into a
     new finalised bag directory, and say what was recovered and what was lost."""
@@ -320,13 +325,9 @@ def recover(path: "str | Path", output: "str | Path | None" = None) -> RecoveryR
         reader = StreamReader(fh, emit_chunks=True, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT)
         try:
             for record in reader.records:
-                if isinstance(record, Chunk):
-                    inner = breakup_chunk(record, validate_crc=True)  # raises if the chunk is damaged
-                    report.chunks += 1
-                    for item in inner:
-                        take(item)
-                else:
-                    take(record)
+                for item in _flat(record):  # raises if a chunk is damaged
+                    take(item)
+                report.chunks += isinstance(record, Chunk)
                 report.bytes_used = fh.tell()
         except Exception as exc:  # any parse failure marks where the damage starts
             report.error = f"{type(exc).__name__}: {exc}".strip() or type(exc).__name__
@@ -380,7 +381,7 @@ def check_bag(path: "str | Path") -> list[str]:
         reader = StreamReader(fh, emit_chunks=True, validate_crcs=True, record_size_limit=RECORD_SIZE_LIMIT)
         try:
             for record in reader.records:
-                for item in (breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]):
+                for item in _flat(record):
                     if isinstance(item, Channel):
                         channels[item.id] = item.topic
                     elif isinstance(item, Message):
