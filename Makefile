@@ -6,7 +6,7 @@ STAMP := $(VENV)/.pv_gait-installed
 # rclpy needs a writable log directory; keep it inside the checkout.
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
 
-.PHONY: demo test test-fast layout experiment bench compare clean
+.PHONY: demo test test-fast layout experiment bench compare mutate clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -40,5 +40,15 @@ compare: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
 	$(BIN)/pv-gait compare $(COMPARE_ARGS)
 
+# Mutation testing of the ROS-free core (setup.cfg [mutmut]) against the fast tests, from scratch:
+# about 30 min on 2 cores. Writes docs/results/mutation.md; fails while a survivor is unexplained
+# (docs/results/mutation_reasons.txt). `mutmut browse` shows the mutants afterwards.
+MUTATE_JOBS ?= 2
+mutate: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[mutate]'
+	rm -rf mutants
+	$(BIN)/mutmut run --max-children $(MUTATE_JOBS)
+	$(BIN)/python scripts/mutation_report.py
+
 clean:
-	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis
+	rm -rf $(VENV) .ros build install log .pytest_cache .hypothesis mutants

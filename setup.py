@@ -41,6 +41,9 @@ setup(
         # The learners people would pick instead, for `pv-gait compare` only.
         # torch is pinned to the CPU build on disk; setuptools stays below 80
         # because torch pulls in the newest one and colcon-core requires <80.
+        # `make mutate`: mutmut runs each mutant of the core against the tests that cover it (fork per
+        # mutant, results kept per function); pinned because scripts/mutation_report.py reads its results.
+        "mutate": ["mutmut==3.10.0"],
         "peers": ["torch==2.13.0", "stable-baselines3>=2.3", "xcsf>=1.4", "optuna>=4", "setuptools<80"],
     },
     entry_points={

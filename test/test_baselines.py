@@ -76,3 +76,32 @@ def test_same_seed_same_reward_sequence(algorithm):
 def test_unknown_algorithm_is_rejected():
     with pytest.raises(ValueError, match="unknown algorithm"):
         make_learner("sarsa", 0, np.random.default_rng(0))
+
+
+def test_greedy_takes_the_best_known_action_and_breaks_ties_at_random():
+    """Q's greedy never explores; where values tie (an unseen situation) every tied action can come."""
+    q = QLearner(2, 4, np.random.default_rng(0), QConfig(epsilon=1.0))
+    s = np.array([True, False])
+    q._row(s)[:] = [1.0, 3.0, 3.0, -1.0]
+    picks = {q.greedy(s) for _ in range(200)}
+    assert picks == {1, 2}
+    assert {q.greedy(np.array([False, True])) for _ in range(200)} == {0, 1, 2, 3}
+    pv = make_learner("pv", 0, np.random.default_rng(1))
+    fresh = np.zeros(24, dtype=bool)
+    fresh[[6, 7, 8, 9, 10, 11, 18, 19, 20, 21, 22, 23]] = True  # all on the ground, all behind
+    assert len({pv.greedy(fresh) for _ in range(300)}) > 50  # nothing learned: all 64 values tie at 0
+
+
+def test_the_greedy_policy_wraps_a_learner_and_refuses_one_without_greedy():
+    from pv_gait.core.learners.base import GreedyPolicy
+
+    q = QLearner(2, 4, np.random.default_rng(0), QConfig(epsilon=1.0))
+    s = np.array([True, False])
+    q._row(s)[:] = [1.0, 3.0, 0.0, -1.0]
+    policy = GreedyPolicy(q)
+    assert (policy.n_features, policy.n_actions, policy.values_stored) == (2, 4, 16)
+    assert all(policy.act(s) == 1 for _ in range(50))  # epsilon 1 would explore; the policy does not
+    policy.learn(s, 3, 100.0, s)
+    assert q._row(s).tolist() == [1.0, 3.0, 0.0, -1.0]  # evaluation learns nothing
+    with pytest.raises(TypeError, match="^FeatureDetector has no greedy action$"):
+        GreedyPolicy(FeatureDetector(np.random.default_rng(0)))  # type: ignore[arg-type]

@@ -128,3 +128,52 @@ def test_runner_drives_the_env_and_learns_like_before():
     b = run("pv", 4, 1500, TaskConfig(n_irrelevant=2))
     np.testing.assert_array_equal(a.rewards, b.rewards)
     assert run("handcoded", 4, 1000).rewards[-200:].mean() > 24.0
+
+
+def test_the_text_render_shows_each_leg_s_state_and_position_in_rows():
+    env = HexapodGaitEnv(render_mode="ansi")
+    env.reset(seed=3)
+    env.unwrapped.task.robot.reset([-25.0, -12.5, 0.0, 12.5, 25.0, 3.25])
+    assert env.render() == ("start\n"
+                            "L1 ground  -25.0   R1 ground  +12.5\n"
+                            "L2 ground  -12.5   R2 ground  +25.0\n"
+                            "L3 ground   +0.0   R3 ground   +3.2\n")
+    env.step(TRIPOD_A)
+    lines = env.render().splitlines()
+    assert lines[0] == f"step (L1,L3,R2): reward {env.unwrapped._last_reward:+.1f}"
+    assert lines[1].startswith("L1 air     +25.0   R1 ground") and lines[2].split()[4] == "air"
+    assert HexapodGaitEnv(render_mode="ansi").render() is None  # nothing to show before reset
+    quiet = HexapodGaitEnv()
+    quiet.reset(seed=0)
+    assert quiet.render() is None  # no render mode
+
+
+def test_the_rgb_render_draws_the_body_and_every_foot_where_it_is():
+    """Top view, front to the right, 2 pixels per unit and a margin of 20: a grey body between the
+    front and rear mounting points, a dark 13 x 13 square per foot on the ground, and a red ring
+    (2 pixels wide, white inside) per foot in the air, centred on the foot's position."""
+    env = HexapodGaitEnv(render_mode="rgb_array")
+    env.reset(seed=3)
+    robot = env.unwrapped.task.robot
+    robot.set_state([25.0, -10.0, 25.0, -20.0, 25.0, 5.0], [True, False, True, False, True, False])
+    img = env.render()
+    g = robot.geometry
+    h, w = int(2 * g.foot_lateral * 2) + 40, int(2 * (g.leg_pitch + g.half_swing) * 2) + 40
+    assert img.shape == (h, w, 3) and img.dtype == np.uint8
+    colour = lambda rgb: np.all(img == rgb, axis=-1)  # noqa: E731
+    assert colour((170, 170, 170)).sum() == (2 * g.leg_pitch * 2) * (g.foot_lateral * 2)
+    assert colour((170, 170, 170))[h // 2, w // 2]
+    assert colour((30, 30, 30)).sum() == 3 * 13 * 13
+    assert colour((220, 40, 40)).sum() == 3 * (13 * 13 - 9 * 9)
+    for j in range(6):
+        side = 1 if j < 3 else -1
+        row = round(h / 2 - side * g.foot_lateral * 2)
+        col = round(w / 2 + ((1, 0, -1)[j % 3] * g.leg_pitch + robot.positions[j]) * 2)
+        square = img[row - 6: row + 7, col - 6: col + 7]
+        if robot.in_air[j]:
+            assert np.all(square[0] == (220, 40, 40)) and np.all(square[6, 2:11] == 255)
+            assert np.all(square[1, 1] == (220, 40, 40)) and np.all(square[2, 2] == 255)
+        else:
+            assert np.all(square == 30)
+        assert np.all(img[row - 7, col] == 255) and np.all(img[row, col + 7] == 255)  # nothing beyond
+    assert colour((255, 255, 255)).sum() == h * w - (colour((170, 170, 170)).sum() + 6 * 13 * 13 - 3 * 9 * 9)

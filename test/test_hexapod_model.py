@@ -10,14 +10,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hexapod_sim.model import (
+    ALPHA_LIMIT,
+    BODY_WEIGHT,
     LEGS,
+    LIFT_UP,
     N_ACTIONS,
     TRIPOD_A,
     TRIPOD_B,
     Geometry,
     HexapodModel,
     action_from_legs,
+    describe_action,
     is_statically_stable,
+    kinematic_measurement,
     leg_mask,
     transition,
 )
@@ -276,3 +281,50 @@ def test_long_run_average_of_the_tripod_gait_is_the_optimum():
     total = sum(robot.step(a).advance for a in tripod_gait(4000))
     assert total / 4000 == pytest.approx(25.0, abs=0.02)
     assert total <= reward_bound(4000, initial)
+
+
+def test_actions_are_described_and_named_by_their_stepping_legs():
+    assert describe_action(TRIPOD_A) == "step (L1,L3,R2)" and describe_action(0) == "all descend"
+    assert describe_action(N_ACTIONS - 1) == "step (L1,L2,L3,R1,R2,R3)"
+    assert action_from_legs([]) == 0 and action_from_legs(LEGS) == N_ACTIONS - 1
+    assert leg_mask(0) == (False,) * 6 and leg_mask(N_ACTIONS - 1) == (True,) * 6
+    with pytest.raises(ValueError, match=r"action must be in \[0, 64\), got -1"):
+        leg_mask(-1)
+    with pytest.raises(ValueError, match=r"unknown leg names: \['L4', 'X'\]; legs are \('L1',"):
+        action_from_legs(["X", "L1", "L4"])
+
+
+def test_the_kinematic_robot_measures_angles_lifts_and_shared_weight():
+    """Swing angle proportional to the position (+-ALPHA_LIMIT at +-X), lift LIFT_UP in the air, and the
+    body weight shared equally by the feet on the ground."""
+    robot = model()
+    robot.set_state([X, -X, 0.0, 12.5, -12.5, X], [True, False, False, False, False, True])
+    alpha, lift, force = robot.measure()
+    assert np.allclose(alpha, [ALPHA_LIMIT, -ALPHA_LIMIT, 0.0, ALPHA_LIMIT / 2, -ALPHA_LIMIT / 2, ALPHA_LIMIT])
+    assert lift.tolist() == [LIFT_UP, 0.0, 0.0, 0.0, 0.0, LIFT_UP]
+    assert force.tolist() == [0.0] + [BODY_WEIGHT / 4] * 4 + [0.0]
+    alpha, lift, force = kinematic_measurement(np.zeros(6), np.ones(6, bool), Geometry(half_swing=10.0,
+                                                                                       leg_pitch=30.0))
+    assert force.tolist() == [0.0] * 6 and lift.tolist() == [LIFT_UP] * 6 and alpha.tolist() == [0.0] * 6
+    alpha, _, _ = kinematic_measurement(np.full(6, 5.0), np.zeros(6, bool), Geometry(half_swing=10.0, leg_pitch=30.0))
+    assert np.allclose(alpha, ALPHA_LIMIT / 2)
+    assert kinematic_measurement([1.0] * 6, [False] * 6)[2].tolist() == [BODY_WEIGHT / 6] * 6  # lists are taken
+
+
+def test_set_state_refuses_what_the_robot_cannot_be_in_and_keeps_what_it_can():
+    robot = model()
+    with pytest.raises(ValueError, match="in_air must have 6 entries"):
+        robot.set_state([0.0] * 6, [False] * 5)
+    with pytest.raises(ValueError, match=r"a leg in the air must be at the advanced limit \+X"):
+        robot.set_state([X - 1, 0, 0, 0, 0, 0], [True] + [False] * 5)
+    with pytest.raises(ValueError, match="the legs on the ground do not support the body"):
+        robot.set_state([X, X, X, 0, 0, 0], [True, True, True, False, False, False])
+    with pytest.raises(ValueError, match=r"positions must be 6 finite numbers"):
+        robot.reset([0.0] * 7)
+    with pytest.raises(ValueError, match=r"positions must lie in \[-25.0, 25.0\]"):
+        robot.reset([-25.5] + [0.0] * 5)
+    robot.reset([-X] + [X] * 5)  # the limits themselves are allowed
+    robot.set_state(TRIPOD_POSTURE, [False] * 6)
+    robot.set_state([X, -X, X, -X, X, -X], [True, False, True, False, True, False])
+    assert robot.in_air.tolist() == [True, False, True, False, True, False]
+    assert robot.positions.tolist() == [X, -X, X, -X, X, -X]

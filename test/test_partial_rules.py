@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pv_gait.core.learners import make_learner
-from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, find_action
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, _spread, find_action
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
 
@@ -27,6 +27,11 @@ def test_find_action_avoids_the_more_relevant_claims() -> None:
 def test_find_action_searches_past_a_bad_default() -> None:
     clauses = [(L1, 0), (L2, L2)]  # L1 must step, L2 must descend
     assert find_action(0, 0, clauses, default=L2) == L1
+
+
+def test_spread_places_the_bits_of_k_on_the_legs() -> None:
+    assert _spread(0b101, [1, 4, 16]) == 1 + 16 and _spread(0b010, [1, 4, 16]) == 4 and _spread(0, [8]) == 0
+    assert [_spread(k, [2, 32]) for k in range(4)] == [0, 2, 32, 34]
 
 
 def test_find_action_agrees_with_brute_force_on_random_claims() -> None:
@@ -125,6 +130,36 @@ def test_eviction_spares_the_initial_and_the_protected_rules() -> None:
     assert learner.in_use[: 1 + 12].all()  # the empty rule and the leg rules
     recent = learner.created[learner.in_use] > learner.steps - 300
     assert recent.any()
+
+
+def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
+    """Usefulness = wins decayed by exp(-(now - last win) / horizon); the least useful rule past its
+    protection goes, its slot and key are freed, and the new rule takes the slot. When every rule
+    is protected, the new rule is not made."""
+    learner = PartialRuleLearner(4, 1, np.random.default_rng(0), PRConfig(mu=6, protect=10, horizon=100.0, tau=0))
+    f = np.eye(4, dtype=bool)
+    for features, action in [(f[0] | f[1], 1), (f[2] | f[3], 0), (f[0], 0)]:
+        learner.learn(features, action, 1.0, features)
+    step, descend = {0: True}, {0: False}
+    assert [learner.rule(s) for s in range(6)] == [((), {}), ((0,), step), ((1,), step), ((2,), descend),
+                                                   ((3,), descend), ((0,), descend)]
+    learner.steps = 999  # learn() counts its step first: the first eviction happens at step 1000
+    learner.created[:] = [0, 0, 0, 0, 998, 0]  # slot 4 is protected until step 1008
+    learner.wins[1:6] = [10.0, 1.0, 0.5, 0.0, 2.0]
+    learner.last_win[1:6] = [540.0, 1000.0, 1000.0, 1000.0, 900.0]
+    # Usefulness at step 1000: slot 1 0.10, 2 1.0, 3 0.5, 5 0.74. Each learn below is in a situation
+    # where only the empty rule claims the action, so no candidate's wins change, and makes one new rule.
+    for feature, action, evicted in [(1, 0, 1), (2, 1, 3), (3, 1, 5), (0, 1, 2)]:
+        before = learner.in_use.copy()
+        learner.learn(f[feature], action, 1.0, f[feature])
+        assert learner.in_use.all() and learner.rule(evicted) == ((feature,), {0: bool(action)})
+        assert learner.created[evicted] == learner.steps and before.all()
+    assert (learner.rules_removed, learner.rules_generated) == (4, 9)
+    learner.learn(f[1], 1, 1.0, f[1])  # every rule is now younger than protect: nothing is made
+    assert (learner.rules_removed, learner.rules_generated) == (4, 9)
+    assert learner._key(f[1], 1, 1) not in learner._keys and sorted(learner._keys.values()) == list(range(6))
+    assert [learner.rule(s) for s in range(1, 6)] == [((1,), descend), ((0,), step), ((2,), step), ((3,), descend),
+                                                      ((3,), step)]
 
 
 def test_same_seed_same_run() -> None:

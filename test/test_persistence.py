@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from pv_gait.core.learners import PRConfig, PVConfig, QConfig, make_learner
 from pv_gait.core.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
@@ -44,13 +45,16 @@ def _same(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
-@pytest.mark.parametrize("algorithm, steps, kwargs", [("pv", 4000, {}), ("pr", 1200, {}), ("qlearning", 2000, {}),
-                                                      ("handcoded", 300, {"handcoded_exploration": 0.3})])
+@pytest.mark.parametrize("algorithm, steps, kwargs", [
+    ("pv", 4000, {}), ("pr", 1200, {}), ("qlearning", 2000, {}), ("handcoded", 300, {"handcoded_exploration": 0.3}),
+    # Parameters other than the defaults must come back too (a loader that drops them builds a default learner).
+    ("pv", 1500, {"pv_config": PVConfig(gamma=0.8, beta=0.95, eta=8, delta=7.0, tau=2, mu=150, lam=0.9)}),
+    ("pr", 800, {"pr_config": PRConfig(gamma=0.8, beta=0.95, eta=8, delta=20.0, tau=2, mu=900, protect=50,
+                                       horizon=900.0, leg_rules=True, claim_tried=False)}),
+    ("qlearning", 800, {"q_config": QConfig(alpha=0.3, epsilon=0.2, gamma=0.8)})])
 def test_a_checkpoint_restores_every_attribute_of_the_learner(tmp_path, algorithm, steps, kwargs):
     """Every attribute -- statistics, parents, creation errors, scores, the redundancy cache,
     the generated/removed counters, the random state, the configuration -- but the caches."""
-    from pv_gait.core.learners import make_learner
-
     learner = make_learner(algorithm, 0, spawn_rngs(2)["learner"], **kwargs)
     trained = run(algorithm, 2, steps, learner=learner).learner
     loaded, _ = load_checkpoint(save_checkpoint(trained, tmp_path / "c.npz"))
@@ -183,3 +187,119 @@ def test_fuzzed_checkpoints_give_a_clear_error_or_a_valid_learner(tmp_path_facto
         f2 = task.observe()
         learner.learn(f, a, r, f2)
         f = f2
+
+
+def _arrays_and_meta(path) -> tuple[dict, dict]:
+    import json
+
+    with np.load(path) as d:
+        arrays = {k: d[k] for k in d.files}
+    return arrays, json.loads(arrays.pop("meta").tobytes())
+
+
+def _write(path, arrays: dict, meta: dict) -> None:
+    import json
+
+    np.savez(path, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+
+
+def _set(name: str, index, value):
+    """A damage: ``arrays[name][index] = value``."""
+    def damage(arrays: dict, meta: dict) -> None:
+        arrays[name] = arrays[name].copy()
+        arrays[name][index] = value
+    return damage
+
+
+def _drop(name: str):
+    return lambda arrays, meta: arrays.pop(name)
+
+
+def _reshape(name: str):
+    return lambda arrays, meta: arrays.__setitem__(name, arrays[name][:-1])
+
+
+def _meta(**change):
+    return lambda arrays, meta: meta.update(change)
+
+
+def _config(**change):
+    return lambda arrays, meta: meta["config"].update(change)
+
+
+#: (learner, damage, the words the refusal must contain): each check of the loader, one case.
+DAMAGES = [
+    ("pv", _drop("masks"), "array 'masks' missing"),
+    ("pv", _drop("judged"), "array 'judged' missing"),
+    ("pv", _reshape("score"), r"array 'score' has shape \(123, 64\), expected \(124, 64\)"),
+    ("pv", _set("in_use", 3, False), "order-1 views are missing"),
+    ("pv", _set("masks", (5, 5), False), "order-1 views are missing"),
+    ("pv", _set("parents", (30, 0), 124), "component indices out of range"),
+    ("pv", _set("parents", (30, 1), -2), "component indices out of range"),
+    ("pv", _set("records", (3, 2, 0), np.inf), "statistics contain NaN or infinity"),
+    ("pv", _set("records", (3, 2, 2), 0.5), r"confidence indices outside \[0, eta\]"),
+    ("pv", _set("records", (3, 2, 2), -1.0), r"confidence indices outside \[0, eta\]"),
+    ("pv", _set("records", (3, 2, 3), 0.5), "confidences disagree with their indices"),
+    ("pv", _set("records", (3, 2, 1), -1.0), "negative error estimates"),
+    ("pv", _set("masks", 24, np.eye(24, dtype=bool)[0]), "duplicate views"),
+    ("pv", _config(mu=-1), "invalid PVConfig"),
+    ("pv", _config(extra=1), r"PVConfig parameters \[.*'extra'.*\] do not match"),
+    ("pv", _meta(config=None), "PVConfig parameters missing"),
+    ("pv", _meta(rng={"bit_generator": "MT19937"}), "unsupported bit generator 'MT19937'"),
+    ("pr", _drop("wins"), "array 'wins' missing"),
+    ("pr", _reshape("q"), r"array 'q' has shape \(2499,\), expected \(2500,\)"),
+    ("pr", lambda a, m: [a.__setitem__(k, np.concatenate([a[k][:1], a[k][2:3], a[k][2:]])) for k in ("view", "care", "val")],
+     "duplicate rules"),
+    ("pr", lambda a, m: a.__setitem__("uses", a["uses"].astype(np.float32)), "array 'uses' has dtype float32"),
+    ("pr", _set("in_use", 0, False), "the empty rule is missing"),
+    ("pr", _set("view", (0, 3), True), "the empty rule is missing"),
+    ("pr", _set("care", 0, 1), "the empty rule is missing"),
+    ("pr", _set("val", 1, 64), "commands outside the legs"),
+    ("pr", _set("care", 1, -1), "commands outside the legs"),
+    ("pr", _set("created", 1, np.nan), "statistics contain NaN or infinity"),
+    ("pr", _set("i", 1, 2.5), r"confidence indices outside \[0, eta\]"),
+    ("pr", _set("e", 1, -0.5), "negative error estimates"),
+    ("pr", _meta(n_actions=32), "n_actions is not 2\\^n_legs"),
+    ("qlearning", _drop("values"), "Q table missing"),
+    ("qlearning", _reshape("values"), "Q table has the wrong shape"),
+    ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),
+    ("qlearning", lambda a, m: a.__setitem__("keys", np.repeat(a["keys"][:1], len(a["keys"]), axis=0)),
+     "duplicate situations in the Q table"),
+    ("handcoded", _meta(exploration=1.5), r"exploration 1.5 outside \[0, 1\]"),
+]
+
+
+@pytest.mark.parametrize("algorithm, damage, message", DAMAGES)
+def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, algorithm, damage, message):
+    """One damage at a time to an otherwise good checkpoint: refused, naming the file and the problem."""
+    kwargs = {"handcoded_exploration": 0.2} if algorithm == "handcoded" else {}
+    learner = run(algorithm, 3, 600, learner=make_learner(algorithm, 0, spawn_rngs(3)["learner"], **kwargs)).learner
+    arrays, meta = _arrays_and_meta(save_checkpoint(learner, tmp_path / "good.npz"))
+    damage(arrays, meta)
+    _write(tmp_path / "bad.npz", arrays, meta)
+    with pytest.raises(CheckpointError, match=message) as refused:
+        load_checkpoint(tmp_path / "bad.npz")
+    assert str(refused.value).startswith(f"checkpoint {tmp_path / 'bad.npz'}: ")
+
+
+def test_a_handcoded_checkpoint_keeps_its_exploration_and_random_state(tmp_path):
+    rng = np.random.default_rng(5)
+    rng.random(3)
+    loaded, _ = load_checkpoint(save_checkpoint(make_learner("handcoded", 0, rng, handcoded_exploration=0.25),
+                                                tmp_path / "h.npz"))
+    assert loaded.exploration == 0.25 and loaded.rng.bit_generator.state == rng.bit_generator.state
+    from pv_gait.core.learners import HandCodedGait
+
+    plain, _ = load_checkpoint(save_checkpoint(HandCodedGait(), tmp_path / "p.npz"))
+    assert plain.exploration == 0.0 and plain.rng is None
+
+
+def test_set_aside_gives_up_clearly_when_every_name_is_taken(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    path = tmp_path / "c.npz"
+    path.write_bytes(b"x")
+    monkeypatch.setattr(Path, "exists", lambda self: True)
+    with pytest.raises(CheckpointError, match="too many rejected copies beside it"):
+        set_aside(path)
+    assert path.read_bytes() == b"x"

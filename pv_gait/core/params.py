@@ -145,7 +145,7 @@ def params_from_dict(values: dict[str, Any]) -> RunParams:
 NODE_ONLY_PARAMETERS = frozenset({
     "mode", "control_rate", "resend_timeout", "max_steps", "state_file", "state_every", "marker_rate", "marker_frame",
     "friction", "stability_margin", "swing_time", "veto", "output", "chunk_size",
-    "checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag",
+    "checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag", "wait_for_readers",
 })
 
 

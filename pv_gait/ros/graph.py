@@ -139,8 +139,9 @@ def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps
     overrides: dict[str, dict[str, object]] = {
         robot: {"seed": seed, "max_steps": steps, "mode": mode, "state_file": str(log_dir / f"{robot}.state")},
         "feature_detector": {"seed": seed},
+        # Its commands' readers: the robot, the watcher and the recorder (a late one would miss the start).
         "learner": {"seed": seed, "algorithm": algorithm, "checkpoint": str(log_dir / "learner.npz"), "resume": True,
-                    **(learner or {})},
+                    "wait_for_readers": 2 + (record is not None), **(learner or {})},
     }
     if record is not None:
         overrides["recorder"] = {"output": str(record)}

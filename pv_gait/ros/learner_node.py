@@ -63,13 +63,15 @@ class LearnerNode(Node):
     RESYNC_AFTER = 3
     #: Seconds without a step of the run followed after which the learner follows another.
     FOLLOW_TIMEOUT = 2.0
+    #: Seconds the first command waits for ``wait_for_readers`` readers at most.
+    READERS_TIMEOUT = 10.0
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("learner", **node_kwargs)
         # The robot side owns the postures and the feature detector the random features.
         values = declare_all(self, self.parameters())
         own = {name: values.pop(name)
-               for name in ("checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag")}
+               for name in ("checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag", "wait_for_readers")}
         params = params_from_dict(values)
         checkpoint, self.checkpoint_every, resume, self.learning = (own[k] for k in ("checkpoint", "checkpoint_every",
                                                                                       "resume", "learn"))
@@ -96,6 +98,8 @@ class LearnerNode(Node):
         self._stale_reports = 0  # consecutive reports of an older step of the run followed
         self._last_acted = 0.0  # time.monotonic() of the last step acted on
         self.rewards: deque[float] = deque(maxlen=1000)  # the latest rewards learned from (bounded: soaks)
+        self._readers_wanted = own["wait_for_readers"]
+        self._readers_deadline: "float | None" = None  # set at the first step held back for them
 
         self.pub = publisher(self, contract.LEG_COMMANDS)
         subscription(self, contract.FEATURES, self.on_features, losses=self.monitor)
@@ -150,6 +154,9 @@ class LearnerNode(Node):
                   "checkpoint), learning nothing."),
             Param("warm_start_bag", "", "Before acting, learn off-policy from every transition of this recorded bag "
                   "(bootstrapping on the recorded next action); empty: none."),
+            Param("wait_for_readers", 0, "Readers of the commands (the robot, a recorder, a watcher) to wait for "
+                  "before the first command, so that none misses the start; at most "
+                  f"{cls.READERS_TIMEOUT:g} s, then a warning. The robot re-sends its step meanwhile.", 0, 100),
         )
 
     # -- persistence -----------------------------------------------------------------
@@ -299,9 +306,28 @@ class LearnerNode(Node):
         self._take(contract.STABILITY, report.step, report, add)
 
     # -- the control step ---------------------------------------------------------
+    def _readers_missing(self) -> bool:
+        """True while the first command should wait for readers still to match (``wait_for_readers``):
+        with transient-local history a late reader would get only the newest part of the start."""
+        if self._readers_wanted == 0 or self.learned or self.last is not None:
+            return False
+        matched = self.pub.get_subscription_count()
+        if matched >= self._readers_wanted:
+            self._readers_wanted = 0
+            return False
+        now = time.monotonic()
+        if self._readers_deadline is None:
+            self._readers_deadline = now + self.READERS_TIMEOUT
+        if now < self._readers_deadline:
+            return True
+        self.get_logger().warning(f"{contract.LEG_COMMANDS} has {matched} of {self._readers_wanted} readers after "
+                                  f"{self.READERS_TIMEOUT:g} s; commanding anyway")
+        self._readers_wanted = 0
+        return False
+
     def _advance(self, step: int) -> None:
         inbox = self.inbox
-        if not inbox.has(step):
+        if not inbox.has(step) or self._readers_missing():
             return
         last = self.last
         if last is not None and step == last.step:

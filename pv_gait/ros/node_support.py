@@ -105,6 +105,7 @@ KNOWN_PARAMETERS = frozenset({
     "n_irrelevant", "irrelevant_rate",
     "algorithm", "gamma", "beta", "eta", "delta", "tau", "mu", "lam", "generate_views", "q_alpha", "q_epsilon",
     "handcoded_exploration", "checkpoint", "checkpoint_every", "resume", "learn", "warm_start_bag",
+    "wait_for_readers",
     "output", "chunk_size",
 })
 #: Parameters of rclpy itself that any node accepts.
