@@ -19,6 +19,18 @@ def test_q_update_is_the_textbook_rule():
     q.learn(s, 1, 10.0, s2)
     assert q._row(s)[1] == pytest.approx(0.5 * (10.0 + 0.9 * 4.0))
     assert q.act(s) == 1  # greedy with epsilon 0
+    q.learn(s, 1, 0.0, s2)  # a second update moves from the first value, by alpha of the error
+    first = 0.5 * (10.0 + 0.9 * 4.0)
+    assert q._row(s)[1] == pytest.approx(first + 0.5 * (0.9 * 4.0 - first))
+    assert q._row(s)[[0, 2]].tolist() == [0.0, 0.0] and q._row(s2).tolist() == [1.0, 4.0, 2.0]  # nothing else moves
+    for bad_action in (3, -1, 1.0, True):
+        with pytest.raises(ValueError, match=r"action must be an integer in \[0, 3\)"):
+            q.learn(s, bad_action, 1.0, s2)
+    with pytest.raises(ValueError, match="reward must be finite, got nan"):
+        q.learn(s, 1, float("nan"), s2)
+    assert q._row(s)[1] == pytest.approx(first + 0.5 * (0.9 * 4.0 - first))  # refused updates change nothing
+    assert QLearner(3, 4, np.random.default_rng(0)).values_stored == 2 ** 3 * 4
+    assert QLearner(3, 4, np.random.default_rng(0), n_situations=5).values_stored == 20
 
 
 def test_q_explores_with_probability_epsilon():

@@ -8,6 +8,12 @@ eta 1 -12.22, gamma 0 (no bootstrapping) 3.09. The greedy policy after
 training (learning off, 2,000 fresh steps, compare.evaluate): PV 9.62
 (6.70, 1.97, 17.38, 12.44); all-descend scores 0.02, random -41.2, the
 worst command -50.
+
+The partial-rule learner `pr` (issue 13, below its targets), same seeds and length: 6.65
+(12.26, 0.53, 7.13, 6.67); broken: beta 0.5 -7.38, eta 1 -4.91. At this length its generation
+(tau 0: 7.28) and its bootstrapping (gamma 0: 5.58) make no measurable difference, so the test
+cannot catch their loss; its greedy policy scores -5.93 (17.40, -29.61, -13.19, 1.68), below
+all-descend, so only "far above random" is asserted of it.
 """
 
 from __future__ import annotations
@@ -47,6 +53,15 @@ def test_the_greedy_policy_after_training_walks():
         scores.append(evaluate(lambda obs: policy.act(obs.view(bool)), 0, seed))
     assert np.mean(scores) > 4.0  # measured 9.62; all-descend 0.02, random -41.2
     assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
+
+
+def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_random():
+    from pv_gait.tools.compare import GreedyPolicy, evaluate
+
+    assert final_average("pr") > 2.0  # measured 6.65; beta 0.5 ends at -7.38, eta 1 at -4.91
+    policies = {seed: GreedyPolicy(trained("pr", seed).learner) for seed in SEEDS}
+    scores = [evaluate(lambda obs: policies[seed].act(obs.view(bool)), 0, seed) for seed in SEEDS]
+    assert np.mean(scores) > -20.0  # measured -5.93; random -41.2, the worst command -50
 
 
 def test_random_commands_are_far_below_the_trained_learner():

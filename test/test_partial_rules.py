@@ -116,6 +116,32 @@ def test_generation_unites_views_and_commands() -> None:
     assert learner.rules_generated >= 3
 
 
+def test_generation_joins_the_best_ranked_pairs_first_and_at_most_tau() -> None:
+    """Agreeing rules are ranked by c |q - target| + (1 - c)(q_max - q_min) before the update
+    (ascending: the confident and nearly right first) and joined in the order (0,1), (0,2), (1,2), ..."""
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=2, mu=10))
+    features, nothing_known = np.array([True, True, True, False]), np.array([False, False, False, True])
+    learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11), (f1, 11), (f2, 11); no error yet
+    assert [learner.rule(s)[0] for s in (1, 2, 3)] == [(0,), (1,), (2,)] and learner.n_rules == 4
+    eta = learner.config.eta
+    learner.q[1:4], learner.e[1:4], learner.i[1:4] = [95.0, 201.0, 0.0], [1.0, 1.0, 0.0], [eta, eta, 0]
+    # The next target is 100 (nothing known next), the spread 100 - 0. Ranks: slot 1 0.99 * 5 + 0.01 * 100
+    # = 5.95, slot 3 (c = 0) 100, slot 2 0.99 * 101 + 1 = 100.99: order 1, 3, 2. The winner (slot 1,
+    # the most relevant) errs by 5 > delta, so the pairs (1, 3) then (1, 2) are joined, and no third.
+    learner.learn(features, 0b11, 100.0, nothing_known)
+    assert learner.rules_generated == 3 + 2 and learner.n_rules == 6
+    assert [learner.rule(s) for s in (4, 5)] == [((0, 2), {0: True, 1: True}), ((0, 1), {0: True, 1: True})]
+
+
+def test_generation_unites_partial_commands_leg_by_leg() -> None:
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=20, leg_rules=True))
+    assert [learner.rule(s)[1] for s in range(1, 5)] == [{0: False}, {0: True}, {1: False}, {1: True}]
+    learner.learn(np.array([True]), 0b11, 10.0, np.array([True]))
+    # Agreeing with "both legs step": the two leg rules "L step" and the new (f0, 11); all unconfident,
+    # so ranked as they stand; the first pair joins the two leg rules: no view, both legs step.
+    assert learner.rule(6) == ((), {0: True, 1: True}) and learner.rules_generated == 2
+
+
 def test_rules_are_never_duplicate_or_inconsistent() -> None:
     learner = trained(3000, seed=5, leg_rules=True, mu=300, protect=100)
     slots = np.flatnonzero(learner.in_use)
@@ -160,6 +186,9 @@ def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     assert learner._key(f[1], 1, 1) not in learner._keys and sorted(learner._keys.values()) == list(range(6))
     assert [learner.rule(s) for s in range(1, 6)] == [((1,), descend), ((0,), step), ((2,), step), ((3,), descend),
                                                       ((3,), step)]
+    learner.steps = 1007  # at 1008 slot 4 is exactly protect = 10 steps old: it may go, the others not yet
+    learner.learn(f[2], 0, 1.0, f[2])
+    assert learner.rules_removed == 5 and learner.rule(4) == ((2,), descend)
 
 
 def test_same_seed_same_run() -> None:
