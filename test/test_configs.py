@@ -38,7 +38,7 @@ EDGES = [
 ]
 
 
-@pytest.mark.parametrize("cls, field, allowed, refused, words", EDGES, ids=lambda v: getattr(v, "__name__", None))
+@pytest.mark.parametrize("cls, field, allowed, refused, words", EDGES, ids=[f"{c.__name__}-{f}" for c, f, *_ in EDGES])
 def test_each_parameter_is_checked_at_its_edge(cls, field, allowed, refused, words):
     for value in allowed:
         assert getattr(cls(**{field: value}), field) == value

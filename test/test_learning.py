@@ -18,9 +18,10 @@ all-descend, so only "far above random" is asserted of it.
 
 from __future__ import annotations
 
-from functools import cache
+from typing import Callable
 
 import numpy as np
+import pytest
 
 from pv_gait.core.runner import RunResult, run
 
@@ -28,22 +29,31 @@ SEEDS = range(4)
 STEPS = 8000
 
 
-@cache
-def trained(algorithm: str, seed: int) -> RunResult:
-    return run(algorithm, seed, STEPS)
+@pytest.fixture(scope="module")
+def trained() -> Callable[[str, int], RunResult]:
+    """The runs, shared by the tests of this module. A fixture, not a module-level cache: mutation
+    testing forks each mutant from a process that ran the suite, and would inherit the cache."""
+    runs: dict[tuple[str, int], RunResult] = {}
+
+    def get(algorithm: str, seed: int) -> RunResult:
+        if (algorithm, seed) not in runs:
+            runs[algorithm, seed] = run(algorithm, seed, STEPS)
+        return runs[algorithm, seed]
+    return get
 
 
-def final_average(algorithm: str) -> float:
-    return float(np.mean([trained(algorithm, seed).rewards[-2000:].mean() for seed in SEEDS]))
+@pytest.fixture(scope="module")
+def final_average(trained) -> Callable[[str], float]:
+    return lambda algorithm: float(np.mean([trained(algorithm, seed).rewards[-2000:].mean() for seed in SEEDS]))
 
 
-def test_pv_learns_well_above_its_broken_variants_and_q_learning():
+def test_pv_learns_well_above_its_broken_variants_and_q_learning(final_average):
     pv, q = final_average("pv"), final_average("qlearning")
     assert pv > 10.0  # measured 14.30; the broken variants of the docstring end at 3.09 or below
     assert pv > q + 8.0  # Q-learning 1.76
 
 
-def test_the_greedy_policy_after_training_walks():
+def test_the_greedy_policy_after_training_walks(trained):
     """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random."""
     from pv_gait.tools.compare import GreedyPolicy, evaluate
 
@@ -55,7 +65,7 @@ def test_the_greedy_policy_after_training_walks():
     assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
 
 
-def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_random():
+def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_random(trained, final_average):
     from pv_gait.tools.compare import GreedyPolicy, evaluate
 
     assert final_average("pr") > 2.0  # measured 6.65; beta 0.5 ends at -7.38, eta 1 at -4.91
@@ -64,7 +74,7 @@ def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_
     assert np.mean(scores) > -20.0  # measured -5.93; random -41.2, the worst command -50
 
 
-def test_random_commands_are_far_below_the_trained_learner():
+def test_random_commands_are_far_below_the_trained_learner(final_average):
     from pv_gait.core.seeding import spawn_rngs
     from pv_gait.core.task import GaitTask
 

@@ -147,19 +147,16 @@ def test_a_refused_checkpoint_is_kept_aside_not_overwritten(tmp_path):
     assert set_aside(path).name == "c.npz.rejected-2"
 
 
-_GOOD: dict[str, bytes] = {}
-
-
-def _good_bytes(tmp_path_factory) -> bytes:
-    if "pv" not in _GOOD:
-        _GOOD["pv"] = save_checkpoint(run("pv", 0, 300).learner, tmp_path_factory.mktemp("g") / "g.npz").read_bytes()
-    return _GOOD["pv"]
+@pytest.fixture(scope="module")
+def good_bytes(tmp_path_factory) -> bytes:
+    """A good checkpoint (a fixture, not a module-level cache, which mutation testing's forks would inherit)."""
+    return save_checkpoint(run("pv", 0, 300).learner, tmp_path_factory.mktemp("g") / "g.npz").read_bytes()
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_fuzzed_checkpoints_give_a_clear_error_or_a_valid_learner(tmp_path_factory, data):
-    good = _good_bytes(tmp_path_factory)
+def test_fuzzed_checkpoints_give_a_clear_error_or_a_valid_learner(tmp_path_factory, good_bytes, data):
+    good = good_bytes
     mode = data.draw(st.sampled_from(["random", "truncate", "flip"]))
     if mode == "random":
         blob = data.draw(st.binary(max_size=4096))
@@ -269,7 +266,8 @@ DAMAGES = [
 ]
 
 
-@pytest.mark.parametrize("algorithm, damage, message", DAMAGES)
+@pytest.mark.parametrize("algorithm, damage, message", DAMAGES,
+                         ids=[f"{algorithm}-{k}" for k, (algorithm, _, _) in enumerate(DAMAGES)])
 def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, algorithm, damage, message):
     """One damage at a time to an otherwise good checkpoint: refused, naming the file and the problem."""
     kwargs = {"handcoded_exploration": 0.2} if algorithm == "handcoded" else {}
