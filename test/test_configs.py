@@ -3,6 +3,8 @@ it that is refused, and the message that names the field (found weak by mutation
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -28,13 +30,14 @@ EDGES = [
     (PRConfig, "mu", [1], [0, 10.0], "mu must be an integer >= 1"),
     (PRConfig, "protect", [0], [-1, 5.0], "protect must be an integer >= 0"),
     (PRConfig, "horizon", [0.01], [0.0], "horizon must be > 0"),
-    (QConfig, "alpha", [0.001, 1.0], [0.0, 1.01], "need 0 < alpha <= 1"),
-    (QConfig, "epsilon", [0.0, 1.0], [-0.01, 1.01], "0 <= epsilon <= 1"),
-    (QConfig, "gamma", [0.0, 0.999], [1.0, -0.01], "0 <= gamma < 1"),
+    (QConfig, "alpha", [0.001, 1.0], [0.0, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
+    (QConfig, "epsilon", [0.0, 1.0], [-0.01, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
+    (QConfig, "gamma", [0.0, 0.999], [1.0, -0.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (Geometry, "half_swing", [0.01], [0.0], "half_swing and foot_lateral must be positive"),
     (Geometry, "foot_lateral", [0.01], [0.0], "half_swing and foot_lateral must be positive"),
     (Geometry, "stability_margin", [0.0], [-0.01], "stability_margin must be >= 0"),
-    (Geometry, "leg_pitch", [50.01], [50.0], r"leg_pitch \(50.0\) must exceed the full swing 2\*half_swing \(50.0\)"),
+    (Geometry, "leg_pitch", [50.01], [50.0],
+     r"leg_pitch \(50.0\) must exceed the full swing 2\*half_swing \(50.0\) or some tripods are unstable"),
 ]
 
 
@@ -43,8 +46,10 @@ def test_each_parameter_is_checked_at_its_edge(cls, field, allowed, refused, wor
     for value in allowed:
         assert getattr(cls(**{field: value}), field) == value
     for value in refused:
-        with pytest.raises(ValueError, match=words):
+        with pytest.raises(ValueError) as refused:
             cls(**{field: value})
+        # The whole message of this check, between the config's separators (no more, no less).
+        assert re.search(rf"(^|: |; ){words}(; |$)", str(refused.value)), refused.value
 
 
 def test_a_config_with_several_faults_names_each_and_itself():
@@ -67,7 +72,7 @@ def test_the_learners_check_their_sizes_and_their_rng():
     rng = np.random.default_rng(0)
     for build in (lambda r: PartialViewLearner(24, 64, r), lambda r: PartialRuleLearner(24, 6, r),
                   lambda r: QLearner(24, 64, r), lambda r: FeatureDetector(r)):
-        with pytest.raises(TypeError, match="rng must be a numpy.random.Generator"):
+        with pytest.raises(TypeError, match="^rng must be a numpy.random.Generator$"):
             build(np.random.RandomState(0))
         build(rng)
     for n_features, n_actions in [(0, 64), (24, 0)]:
@@ -95,13 +100,13 @@ def test_the_handcoded_gait_checks_its_task_and_its_exploration():
     rng = np.random.default_rng(0)
     assert HandCodedGait(24, 64).exploration == 0.0 and HandCodedGait(30, 64).n_features == 30
     for n_features, n_actions in [(23, 64), (24, 32)]:
-        with pytest.raises(ValueError, match="needs the 24 leg features and the 64 joint actions"):
+        with pytest.raises(ValueError, match="^the hand-coded gait needs the 24 leg features and the 64 joint actions$"):
             HandCodedGait(n_features, n_actions)
     for exploration in (-0.01, 1.01):
         with pytest.raises(ValueError, match=rf"exploration must be in \[0, 1\], got {exploration}"):
             HandCodedGait(24, 64, exploration, rng)
     assert HandCodedGait(24, 64, 1.0, rng).exploration == 1.0
-    with pytest.raises(TypeError, match="exploration > 0 needs a numpy.random.Generator rng"):
+    with pytest.raises(TypeError, match="^exploration > 0 needs a numpy.random.Generator rng$"):
         HandCodedGait(24, 64, 0.1, None)
     assert HandCodedGait(24, 64, 0.0, None).rng is None
 

@@ -83,6 +83,17 @@ def test_search_finds_the_best_winner_value(learner: PartialRuleLearner) -> None
         assert learner.q[learner.winner(features, action)] == pytest.approx(brute)
 
 
+def test_ranking_lists_the_active_rules_by_relevance_down_to_the_empty_rule(learner: PartialRuleLearner) -> None:
+    for features in situations(20, seed=2):
+        ranked = learner.ranking(features)
+        assert ranked[-1] == 0 and np.all(learner.in_use[ranked])
+        assert np.all(learner.view[ranked][:, ~features].sum(axis=1) == 0)  # all active
+        relevance = learner.confidence(ranked) / (1.0 + learner.e[ranked])
+        assert np.all(np.diff(relevance[:-1]) <= 0) and np.all(relevance[:-1] >= relevance[-1])
+    with pytest.raises(ValueError, match="expected a feature vector of length 24"):
+        learner.ranking(np.zeros(23, dtype=bool))
+
+
 def test_act_returns_an_action_its_winner_claims(learner: PartialRuleLearner) -> None:
     for features in situations(30, seed=1):
         action = learner.act(features)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import zipfile
 
 import numpy as np
@@ -239,15 +240,15 @@ DAMAGES = [
     ("pv", _set("records", (3, 2, 3), 0.5), "confidences disagree with their indices"),
     ("pv", _set("records", (3, 2, 1), -1.0), "negative error estimates"),
     ("pv", _set("masks", 24, np.eye(24, dtype=bool)[0]), "duplicate views"),
-    ("pv", _config(mu=-1), "invalid PVConfig"),
-    ("pv", _config(extra=1), r"PVConfig parameters \[.*'extra'.*\] do not match"),
+    ("pv", _config(mu=-1), r"invalid PVConfig \{.*\}: mu must be an integer >= 1"),
+    ("pv", _config(extra=1), r"PVConfig parameters \[.*'extra'.*\] do not match \['beta', .*\]"),
     ("pv", _meta(config=None), "PVConfig parameters missing"),
     ("pv", _meta(rng={"bit_generator": "MT19937"}), "unsupported bit generator 'MT19937'"),
     ("pr", _drop("wins"), "array 'wins' missing"),
     ("pr", _reshape("q"), r"array 'q' has shape \(2499,\), expected \(2500,\)"),
     ("pr", lambda a, m: [a.__setitem__(k, np.concatenate([a[k][:1], a[k][2:3], a[k][2:]])) for k in ("view", "care", "val")],
      "duplicate rules"),
-    ("pr", lambda a, m: a.__setitem__("uses", a["uses"].astype(np.float32)), "array 'uses' has dtype float32"),
+    ("pr", lambda a, m: a.__setitem__("uses", a["uses"].astype(np.float32)), "array 'uses' has dtype float32, expected float64"),
     ("pr", _set("in_use", 0, False), "the empty rule is missing"),
     ("pr", _set("view", (0, 3), True), "the empty rule is missing"),
     ("pr", _set("care", 0, 1), "the empty rule is missing"),
@@ -275,9 +276,9 @@ def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, algorithm
     arrays, meta = _arrays_and_meta(save_checkpoint(learner, tmp_path / "good.npz"))
     damage(arrays, meta)
     _write(tmp_path / "bad.npz", arrays, meta)
-    with pytest.raises(CheckpointError, match=message) as refused:
+    with pytest.raises(CheckpointError) as refused:
         load_checkpoint(tmp_path / "bad.npz")
-    assert str(refused.value).startswith(f"checkpoint {tmp_path / 'bad.npz'}: ")
+    assert re.fullmatch(f"checkpoint {re.escape(str(tmp_path / 'bad.npz'))}: {message}", str(refused.value)), refused.value
 
 
 def test_a_handcoded_checkpoint_keeps_its_exploration_and_random_state(tmp_path):

@@ -151,7 +151,6 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
     learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])
     learner.steps, learner.views_generated, learner.views_removed = (
         int(meta["steps"]), int(meta["views_generated"]), int(meta["views_removed"]))
-    _need(learner._n_views <= cap, "more views than mu")
     return learner
 
 
