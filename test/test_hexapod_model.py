@@ -328,3 +328,15 @@ def test_set_state_refuses_what_the_robot_cannot_be_in_and_keeps_what_it_can():
     robot.set_state([X, -X, X, -X, X, -X], [True, False, True, False, True, False])
     assert robot.in_air.tolist() == [True, False, True, False, True, False]
     assert robot.positions.tolist() == [X, -X, X, -X, X, -X]
+
+
+def test_the_robot_s_own_geometry_decides_its_measurements_and_its_stability():
+    small = HexapodModel(np.random.default_rng(0), Geometry(half_swing=10.0, leg_pitch=30.0))
+    small.reset([10.0, -10.0, 5.0, -5.0, 0.0, 10.0])
+    assert np.allclose(small.measure()[0], np.array([1.0, -1.0, 0.5, -0.5, 0.0, 1.0]) * ALPHA_LIMIT)
+    # Tripod A in the air leaves L2, R1, R3; with a margin of 10 their polygon (centre-line section
+    # [-35, 35] here) holds the centre of mass, with a margin of 40 it does not.
+    state = ([X, 0.0, X, 0.0, X, 0.0], [True, False, True, False, True, False])
+    HexapodModel(np.random.default_rng(0), Geometry(stability_margin=10.0)).set_state(*state)
+    with pytest.raises(ValueError, match="^the legs on the ground do not support the body$"):
+        HexapodModel(np.random.default_rng(0), Geometry(stability_margin=40.0)).set_state(*state)

@@ -267,13 +267,23 @@ DAMAGES = [
 ]
 
 
+@pytest.fixture(scope="module")
+def good_checkpoints(tmp_path_factory) -> dict:
+    """A checkpoint of each learner after 600 steps (seed 3), to damage."""
+    out = {}
+    for algorithm in ("pv", "pr", "qlearning", "handcoded"):
+        kwargs = {"handcoded_exploration": 0.2} if algorithm == "handcoded" else {}
+        learner = make_learner(algorithm, 0, spawn_rngs(3)["learner"], **kwargs)
+        out[algorithm] = save_checkpoint(run(algorithm, 3, 600, learner=learner).learner,
+                                         tmp_path_factory.mktemp("good") / f"{algorithm}.npz")
+    return out
+
+
 @pytest.mark.parametrize("algorithm, damage, message", DAMAGES,
                          ids=[f"{algorithm}-{k}" for k, (algorithm, _, _) in enumerate(DAMAGES)])
-def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, algorithm, damage, message):
+def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, good_checkpoints, algorithm, damage, message):
     """One damage at a time to an otherwise good checkpoint: refused, naming the file and the problem."""
-    kwargs = {"handcoded_exploration": 0.2} if algorithm == "handcoded" else {}
-    learner = run(algorithm, 3, 600, learner=make_learner(algorithm, 0, spawn_rngs(3)["learner"], **kwargs)).learner
-    arrays, meta = _arrays_and_meta(save_checkpoint(learner, tmp_path / "good.npz"))
+    arrays, meta = _arrays_and_meta(good_checkpoints[algorithm])
     damage(arrays, meta)
     _write(tmp_path / "bad.npz", arrays, meta)
     with pytest.raises(CheckpointError) as refused:
@@ -302,3 +312,17 @@ def test_set_aside_gives_up_clearly_when_every_name_is_taken(tmp_path, monkeypat
     with pytest.raises(CheckpointError, match="too many rejected copies beside it"):
         set_aside(path)
     assert path.read_bytes() == b"x"
+
+
+def test_save_makes_missing_directories_and_replaces_a_crash_s_leftover(tmp_path):
+    learner = run("pv", 0, 200).learner
+    path = tmp_path / "a" / "b" / "ckpt.npz"
+    save_checkpoint(learner, path)
+    (path.parent / "ckpt.npz.tmp").write_bytes(b"half a checkpoint")  # what a crash while saving leaves
+    save_checkpoint(learner, path)
+    assert sorted(p.name for p in path.parent.iterdir()) == ["ckpt.npz"]
+    assert load_checkpoint(path)[0].steps == learner.steps
+    from pv_gait.core.learners.base import GreedyPolicy
+
+    with pytest.raises(TypeError, match="^cannot checkpoint a GreedyPolicy$"):
+        save_checkpoint(GreedyPolicy(learner), tmp_path / "x.npz")
