@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, code in sorted(data.exit_code_by_key.items(), key=lambda kv: _natural(kv[0])):
             status = status_by_exit_code[code]
             counts[module][status] += 1
-            if status != "killed":
+            if status not in ("killed", "not checked"):
                 survivors.append((name, status, changed_lines(name, path)))
     if not counts:
         print("error: no mutmut results found; run `mutmut run` first", file=sys.stderr)

@@ -76,7 +76,7 @@ def test_the_learners_check_their_sizes_and_their_rng():
             build(np.random.RandomState(0))
         build(rng)
     for n_features, n_actions in [(0, 64), (24, 0)]:
-        with pytest.raises(ValueError, match="n_features and n_actions must be positive"):
+        with pytest.raises(ValueError, match="^n_features and n_actions must be positive$"):
             PartialViewLearner(n_features, n_actions, rng)
     assert PartialViewLearner(1, 1, rng, PVConfig(mu=1)).n_actions == 1
     with pytest.raises(ValueError, match="mu = 23 cannot hold the 24 order-1 views"):

@@ -143,6 +143,8 @@ def test_interval_similarity():
     sim = interval_similarity(np.array([0.0, 0.0, 0.0, 5.0, 5.0]), np.array([10.0, 10.0, 4.0, 5.0, 5.0]),
                               np.array([0.0, 5.0, 6.0, 5.0, 4.0]), np.array([10.0, 20.0, 8.0, 5.0, 4.0]))
     assert sim.tolist() == [1.0, 5.0 / 15.0, 0.0, 1.0, 0.0]
+    # Narrow intervals are divided like wide ones (only width 0 is the points' special case).
+    assert interval_similarity(np.array([0.0]), np.array([0.5]), np.array([0.25]), np.array([0.5])).tolist() == [0.5]
 
 
 def test_redundancy_is_zero_for_barely_tried_views_and_high_when_a_view_copies_its_component():
@@ -239,7 +241,26 @@ def test_bad_transitions_are_rejected_and_change_nothing():
     ]:
         with pytest.raises(ValueError):
             pv.learn(**bad)
+    with pytest.raises(ValueError, match="^reward must be finite, got inf$"):
+        pv.learn(feats(0), 0, float("inf"), feats(1))
+    with pytest.raises(ValueError, match=r"^action must be an integer in \[0, 3\), got 3$"):
+        pv.learn(feats(0), 0, 1.0, feats(1), next_action=3)
+    with pytest.raises(ValueError, match="^no partial view is observed: at least one feature must be active$"):
+        pv.learn(feats(), 0, 1.0, feats(1))
     assert np.array_equal(pv.stats, before) and pv.steps == 0
+    with pytest.raises(AssertionError, match="^order-1 views are never removed$"):
+        pv._remove(np.array([3]))
+
+
+def test_learning_from_a_recording_bootstraps_on_the_recorded_next_action():
+    """With next_action the target is r + gamma q(next situation, that action), not the best one."""
+    pv = learner(generate_views=False)
+    set_stat(pv, 1, 0, 10.0, 1.0, 10)
+    set_stat(pv, 1, 2, 40.0, 1.0, 10)
+    pv.learn(feats(0), 1, 5.0, feats(1), next_action=0)
+    assert pv.stats[0, 1, 0] == pytest.approx(5.0 + 0.9 * 10.0)  # c = 0 before: q takes the target
+    pv.learn(feats(2), 1, 5.0, feats(1))
+    assert pv.stats[2, 1, 0] == pytest.approx(5.0 + 0.9 * 40.0)  # without: the best action's value
 
 
 def test_values_stored_use_the_paper_s_accounting():
@@ -306,6 +327,23 @@ def test_a_surprise_lowers_the_index_through_learning():
     assert pv.i[1, 0] == 5
     pv.learn(feats(1), 0, reward=-50.0, next_features=feats(2))
     assert pv.i[1, 0] == 4 and pv.q[1, 0] < 10.0
+
+
+def test_the_index_falls_to_zero_and_a_target_on_the_interval_s_edge_counts_as_inside():
+    # eta = 1: one consistent update makes the view confident (c = beta), so the next surprise
+    # takes the index from 1 down to 0, never below.
+    pv = learner(n_actions=1, eta=1, gamma=0.0, generate_views=False)
+    pv.learn(feats(1), 0, reward=10.0, next_features=feats(2))
+    assert pv.i[1, 0] == 1
+    pv.learn(feats(1), 0, reward=-50.0, next_features=feats(2))
+    assert pv.i[1, 0] == 0
+    pv.learn(feats(1), 0, reward=-50.0, next_features=feats(2))
+    assert pv.i[1, 0] == 1  # c = 0 again: inside
+    # e = 0 and the target equal to q: |target - q| = 0 = 2e, on the edge: inside, the index goes up.
+    exact = learner(n_actions=1, gamma=0.0, generate_views=False)
+    set_stat(exact, 1, 0, q=10.0, e=0.0, i=3)
+    exact.learn(feats(1), 0, reward=10.0, next_features=feats(2))
+    assert exact.i[1, 0] == 4 and exact.q[1, 0] == 10.0 and exact.e[1, 0] == 0.0
 
 
 def test_views_generated_on_a_surprise_are_eliminated_once_they_merely_copy_their_components():

@@ -46,6 +46,10 @@ def message_class(type_name: str) -> type:
         raise BagError(f"message type {type_name} is not installed") from None
 
 
+#: Seconds between the writers seeing their readers and the first message.
+MATCH_SETTLE = 0.25
+
+
 def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = None, loop: bool = False,
            wait_for_subscribers: float = 2.0, quiet: bool = False, namespace: str = "") -> int:
     """Publish the bag's messages with their original timing; returns the number published.
@@ -77,6 +81,10 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
         deadline = time.monotonic() + wait_for_subscribers
         while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
             time.sleep(0.05)  # let late joiners match before the first message
+        if all(p.get_subscription_count() for p in pubs.values()):
+            # Discovery is asymmetric: a writer sees a reader before that reader has matched the
+            # writer, and a volatile reader misses what is sent in between (the first message).
+            time.sleep(MATCH_SETTLE)
         while True:
             start_wall, start_bag = None, None
             for msg in read_messages(bag, selected):
