@@ -309,13 +309,16 @@ def test_the_kinematic_robot_measures_angles_lifts_and_shared_weight():
     alpha, _, _ = kinematic_measurement(np.full(6, 5.0), np.zeros(6, bool), Geometry(half_swing=10.0, leg_pitch=30.0))
     assert np.allclose(alpha, ALPHA_LIMIT / 2)
     assert kinematic_measurement([1.0] * 6, [False] * 6)[2].tolist() == [BODY_WEIGHT / 6] * 6  # lists are taken
+    # 0/1 flags mean in the air or not, as booleans do; one foot down carries the whole weight.
+    _, lift, force = kinematic_measurement([X, X, X, X, X, 0], [1, 1, 1, 1, 1, 0])
+    assert force.tolist() == [0.0] * 5 + [BODY_WEIGHT] and lift.tolist() == [LIFT_UP] * 5 + [0.0]
 
 
 def test_set_state_refuses_what_the_robot_cannot_be_in_and_keeps_what_it_can():
     robot = model()
     with pytest.raises(ValueError, match="in_air must have 6 entries"):
         robot.set_state([0.0] * 6, [False] * 5)
-    with pytest.raises(ValueError, match=r"a leg in the air must be at the advanced limit \+X"):
+    with pytest.raises(ValueError, match=r"^a leg in the air must be at the advanced limit \+X$"):
         robot.set_state([X - 1, 0, 0, 0, 0, 0], [True] + [False] * 5)
     with pytest.raises(ValueError, match="the legs on the ground do not support the body"):
         robot.set_state([X, X, X, 0, 0, 0], [True, True, True, False, False, False])
