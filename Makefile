@@ -41,8 +41,9 @@ compare: $(STAMP)
 	$(BIN)/pv-gait compare $(COMPARE_ARGS)
 
 # Mutation testing of the ROS-free core (setup.cfg [mutmut]) against the fast tests, from scratch:
-# about 30 min on 2 cores. Writes docs/results/mutation.md; fails while a survivor is unexplained
-# (docs/results/mutation_reasons.txt). `mutmut browse` shows the mutants afterwards.
+# well over an hour on 2 cores (`.venv/bin/mutmut run` alone resumes a cut run). Writes
+# docs/results/mutation.md; fails while a survivor is unexplained (docs/results/mutation_reasons.txt)
+# or a mutant is unchecked. `.venv/bin/mutmut browse` shows the mutants afterwards.
 MUTATE_JOBS ?= 2
 mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[mutate]'

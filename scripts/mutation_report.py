@@ -3,8 +3,9 @@
 Usage: ``python scripts/mutation_report.py [--reasons FILE] [--out FILE]`` from the checkout, after
 ``mutmut run``. Reads mutmut's own result files (mutants/**/*.meta) through mutmut's API, counts
 the mutants per module, and lists every survivor with its changed lines and the reason it survives,
-taken from the reasons file (``<mutant name>: <one line>``). Exit status 1 when a survivor has no
-reason, so that a new weak spot cannot go unnoticed.
+taken from the reasons file (``<mutant name>: <one line>``; a name with ``*`` is an fnmatch pattern,
+used for the survivors no exact line names). Exit status 1 when a survivor has no reason or a
+mutant is unchecked, so that a new weak spot cannot go unnoticed.
 
 The score is killed / (mutants checked): a survivor, a mutant no test runs and a timeout all
 count against it.
@@ -13,6 +14,7 @@ count against it.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import sys
 from collections import Counter
 from pathlib import Path
@@ -95,13 +97,14 @@ def main(argv: list[str] | None = None) -> int:
               "| mutant | status | change | why it survives |", "|---|---|---|---|"]
     unexplained = 0
     for name, status, change in survivors:
-        reason = reasons.get(name)
+        reason = reasons.get(name) or next((r for pattern, r in reasons.items()
+                                            if "*" in pattern and fnmatch.fnmatchcase(name, pattern)), None)
         if reason is None:
             unexplained += 1
             reason = "**not explained yet**"
         change = change.replace("|", "\\|")
         lines.append(f"| `{name}` | {status} | `{change}` | {reason} |")
-    stale = sorted(set(reasons) - {name for name, _, _ in survivors})
+    stale = sorted(set(r for r in reasons if "*" not in r) - {name for name, _, _ in survivors})
     args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     n_all = sum(total.values())
     print(f"mutation score {100.0 * total['killed'] / n_all:.1f}% ({total['killed']} of {n_all} killed); "

@@ -90,6 +90,9 @@ def test_ranking_lists_the_active_rules_by_relevance_down_to_the_empty_rule(lear
         assert np.all(learner.view[ranked][:, ~features].sum(axis=1) == 0)  # all active
         relevance = learner.confidence(ranked) / (1.0 + learner.e[ranked])
         assert np.all(np.diff(relevance[:-1]) <= 0) and np.all(relevance[:-1] >= relevance[-1])
+        active = learner.active(features)
+        relevant = active[learner.confidence(active) > 0]
+        assert set(relevant.tolist()) <= set(ranked.tolist()) and relevant.size > 0  # every relevant one is in
     with pytest.raises(ValueError, match="expected a feature vector of length 24"):
         learner.ranking(np.zeros(23, dtype=bool))
 
@@ -115,6 +118,40 @@ def test_statistics_follow_the_seed_papers_update() -> None:
     assert learner.q[slot] == pytest.approx(q) and learner.e[slot] == pytest.approx(e)
     assert learner.i[slot] == 2.0  # |12 - q| <= 2e: inside
     assert learner.q[0] == 0.0 and learner.uses[0] == 0  # the empty rule never learns
+
+
+def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() -> None:
+    """target = r + gamma * (the best winner q next, or the recorded next action's winner q); a winner
+    within delta of its target generates nothing; each win is counted with decay."""
+    s1, s2 = np.array([True, False, False]), np.array([False, True, True])
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=1, delta=25.0, horizon=100.0))
+    learner.learn(s2, 1, 20.0, s1)  # nothing known next: target 20 (error 20 < delta); rules (f1, step), (f2, step)
+    f1_step = learner._keys[learner._key(np.array([False, True, False]), 1, 1)]
+    assert learner.q[f1_step] == 20.0 and learner.wins[0] == 1.0  # the empty rule was the winner
+    recorded = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    recorded.learn(s2, 1, 20.0, s1)
+    recorded.learn(s1, 1, 5.0, s2, next_action=1)  # the recorded next action's winner: q = 20
+    recorded.learn(s1, 0, 5.0, s2, next_action=0)  # only the empty rule claims "descend" in s2: 0
+    f0 = np.array([True, False, False])
+    assert recorded.q[recorded._keys[recorded._key(f0, 1, 1)]] == pytest.approx(5.0 + 0.9 * 20.0)
+    assert recorded.q[recorded._keys[recorded._key(f0, 1, 0)]] == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="^reward must be finite, got nan$"):
+        recorded.learn(s1, 0, float("nan"), s2)
+    best = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    best.learn(s2, 1, 20.0, s1)
+    best.learn(s1, 0, 5.0, s2)  # without a recorded action: the best action's winner next, 20
+    assert best.q[best._keys[best._key(f0, 1, 0)]] == pytest.approx(5.0 + 0.9 * 20.0)
+    # The winner (f1, step) now predicts 20; a target of 25 is within delta = 25: nothing generated.
+    generated = learner.rules_generated
+    learner.learn(s2, 1, 25.0, s1)
+    assert learner.rules_generated == generated
+    w = int(learner.ranking(s2)[0])
+    assert learner.wins[w] == 1.0 and learner.last_win[w] == learner.steps
+    learner.steps += 49  # the next win comes 50 steps later: the count decays by exp(-50 / 100)
+    learner.learn(s2, 1, 60.0, s1)  # and this target is about 35 off: the pair (f1, step) + (f2, step) is made
+    assert learner.wins[w] == pytest.approx(np.exp(-0.5) + 1.0)
+    assert learner.rules_generated == generated + 1
+    assert learner.rule(int(np.flatnonzero(learner.in_use)[-1])) == ((1, 2), {0: True})
 
 
 def test_generation_unites_views_and_commands() -> None:

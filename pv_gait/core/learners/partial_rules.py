@@ -445,7 +445,7 @@ class PartialRuleLearner:
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
         self._update(agree, a, target)
         if error > cfg.delta and cfg.tau:
-            self._generate(w, agree, q_old, c_old, target, error)
+            self._generate(agree, q_old, c_old, target)
 
     def _update(self, rules: np.ndarray, a: int, target: float) -> None:
         """The seed paper's statistics update (Algorithm 3) on ``rules``: rate 1 - c; the
@@ -462,8 +462,7 @@ class PartialRuleLearner:
         self.seen_step[rules] |= a
         self.seen_descend[rules] |= ~a & self._all_legs
 
-    def _generate(self, w: int, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float,
-                  error: float) -> None:
+    def _generate(self, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float) -> None:
         """Join pairs of agreeing rules, best-ranked first (the seed paper's order: by
         c |q - target| + (1 - c)(q_max - q_min) before the update), views and commands united;
         both agree with the executed action, so the union is consistent."""

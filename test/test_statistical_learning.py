@@ -18,6 +18,7 @@ all-descend, so only "far above random" is asserted of it.
 
 from __future__ import annotations
 
+import os
 from typing import Callable
 
 import numpy as np
@@ -66,6 +67,10 @@ def test_the_greedy_policy_after_training_walks(trained):
 
 
 def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_random(trained, final_average):
+    if os.environ.get("MUTANT_UNDER_TEST"):
+        # Under `make mutate` (mutmut sets this): 28 s for each pr mutant it would run for; pr's
+        # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
+        pytest.skip("pr's statistical test is left out of mutation runs")
     from pv_gait.tools.compare import GreedyPolicy, evaluate
 
     assert final_average("pr") > 2.0  # measured 6.65; beta 0.5 ends at -7.38, eta 1 at -4.91
