@@ -7,8 +7,8 @@ taken from the reasons file (``<mutant name>: <one line>``; a name with ``*`` is
 used for the survivors no exact line names). Exit status 1 when a survivor has no reason or a
 mutant is unchecked, so that a new weak spot cannot go unnoticed.
 
-The score is killed / (mutants checked): a survivor, a mutant no test runs and a timeout all
-count against it.
+The score is killed / mutants: a survivor, a mutant no test runs, a timeout and a mutant not
+checked yet all count against it.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from collections import Counter
 from pathlib import Path
 
 from mutmut import __version__ as mutmut_version
-from mutmut.mutation.data import SourceFileMutationData
 from mutmut.configuration import config
+from mutmut.mutation.data import SourceFileMutationData
 from mutmut.mutation.diff_apply import get_diff_for_mutant
 from mutmut.stats import status_by_exit_code
 from mutmut.utils.file_utils import walk_mutatable_files

@@ -79,9 +79,10 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
         pubs = {t: node.create_publisher(message_class(meta[t]["type"]), namespace + t,
                                          _qos_from_yaml(meta[t]["offered_qos_profiles"])) for t in selected}
         deadline = time.monotonic() + wait_for_subscribers
-        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in pubs.values()):
+        while not (matched := all(p.get_subscription_count() for p in pubs.values())) \
+                and time.monotonic() < deadline:
             time.sleep(0.05)  # let late joiners match before the first message
-        if all(p.get_subscription_count() for p in pubs.values()):
+        if matched:
             # Discovery is asymmetric: a writer sees a reader before that reader has matched the
             # writer, and a volatile reader misses what is sent in between (the first message).
             time.sleep(MATCH_SETTLE)
