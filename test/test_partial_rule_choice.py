@@ -1,0 +1,136 @@
+"""How `pr` chooses among its rules, checked on hand-made rules: the guess of act (the seed paper's
+formula, draw by draw), the relevance order's tie-break, the claims of tried orders, the situation
+cache after learning, and the order in which rules are joined when targets are negative."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
+
+
+@pytest.mark.parametrize(
+    "commands, sizes",
+    [
+        # A names both legs: one action, one draw; the empty rule claims the other three (u^(1/3)).
+        ([(0b11, 0b10)], [1.0, 3.0]),
+        # A "leg 0 steps" and B "leg 1 steps" claim two actions each: the empty rule at least one.
+        ([(0b01, 0b01), (0b10, 0b10)], [2.0, 2.0, 1.0]),
+    ],
+)
+def test_act_guesses_with_the_seed_papers_formula_draw_by_draw(commands, sizes) -> None:
+    """Each ranked rule's guess c (q + 2e (2u - 1)) + (1 - c)(q_min + u' spread), with u and u' the
+    largest of as many uniform draws as actions it claims (u^(1 / n)); act picks an action of the
+    rule with the highest guess (here every ranked rule wins some action)."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(7), PRConfig(tau=0))
+    features = np.array([True, False, False])
+    slots = [learner._add(features.copy(), care, val) for care, val in commands]
+    learner.q[slots], learner.e[slots], learner.i[slots] = 10.0, [5.0, 8.0][: len(slots)], 5
+    learner.q_min, learner.q_max = -10.0, 30.0
+    ranked = slots + [0]
+    assert learner.ranking(features).tolist() == ranked
+    c, q, e = learner.confidence(np.array(ranked)), learner.q[ranked], learner.e[ranked]
+    assert 0.1 < c[0] < 0.9 and c[-1] == 0.0  # partly confident: both terms of the guess count
+    won = np.zeros(len(ranked), dtype=int)
+    for _ in range(300):
+        u = copy.deepcopy(learner.rng).random((2, len(ranked))) ** (1.0 / np.array(sizes))
+        guess = c * (q + 2.0 * e * (2.0 * u[0] - 1.0)) + (1.0 - c) * (-10.0 + u[1] * 40.0)
+        winner = learner.winner(features, learner.act(features))
+        assert winner == ranked[int(np.argmax(guess))]
+        won[ranked.index(winner)] += 1
+    assert np.all(won > 20)  # every outcome was met
+
+
+def test_relevance_ties_go_to_the_rule_with_more_evidence() -> None:
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0))
+    features = np.array([True, True])
+    older = learner._add(np.array([True, False]), 1, 1)  # the older slot, with less evidence
+    newer = learner._add(np.array([False, True]), 1, 0)
+    eta, table = learner.config.eta, learner._c_table
+    # Find a partial confidence and errors whose relevance c / (1 + e) ties exactly with full confidence.
+    found = [(k, e) for k in range(1, eta) for e in (1.0, 3.0, 7.0, 15.0)
+             if table[k] / (1.0 + (table[k] * (1.0 + e) / table[eta] - 1.0)) == table[eta] / (1.0 + e)
+             and table[k] * (1.0 + e) / table[eta] - 1.0 >= 0.0]
+    assert found
+    k, e = found[0]
+    learner.i[older], learner.e[older] = k, table[k] * (1.0 + e) / table[eta] - 1.0
+    learner.i[newer], learner.e[newer] = eta, e
+    score = learner.confidence(np.array([older, newer])) / (1.0 + learner.e[[older, newer]])
+    assert score[0] == score[1]
+    assert learner.ranking(features).tolist() == [newer, older, 0]
+
+
+def test_a_rule_claims_on_its_free_legs_only_the_orders_it_was_updated_with() -> None:
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True))
+    blind = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True, claim_tried=False))
+    assert learner.rule(2) == ((), {0: True})  # "leg 0 steps", leg 1 free
+    on = np.array([True])
+    for lrn in (learner, blind):
+        lrn.learn(on, 0b11, 1.0, on)  # leg 0 steps with leg 1 stepping
+    care, val = learner.claims(np.array([0, 2]))
+    assert care.tolist() == [0, 0b11] and val.tolist() == [0, 0b11]  # the empty rule still claims all
+    assert [x.tolist() for x in blind.claims(np.array([0, 2]))] == [[0, 0b01], [0, 0b01]]
+    learner.learn(on, 0b01, 1.0, on)  # now also with leg 1 descending: leg 1 is free again
+    assert [x.tolist() for x in learner.claims(np.array([2]))] == [[0b01], [0b01]]
+    learner.learn(on, 0b11, 1.0, on)  # and stays free: both orders have been tried
+    assert [x.tolist() for x in learner.claims(np.array([2]))] == [[0b01], [0b01]]
+    learner.learn(on, 0b10, 1.0, on)  # the rule "leg 0 descends" with leg 1 stepping only
+    assert [x.tolist() for x in learner.claims(np.array([1]))] == [[0b11], [0b10]]
+
+
+def test_a_situation_looked_up_again_after_learning_sees_the_new_rules() -> None:
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    features = np.array([True, False, False])
+    assert learner.ranking(features).tolist() == [0]
+    learner.learn(features, 1, 10.0, features)  # the same situation next: nothing else looked up between
+    made = learner._keys[learner._key(features, 1, 1)]
+    assert learner.ranking(features).tolist() == [made, 0]
+    assert learner.winner(features, 1) == made and learner.greedy(features) == 1
+
+
+def test_negative_targets_rank_the_agreeing_rules_by_the_spread_of_the_targets() -> None:
+    """The rank c |q - target| + (1 - c)(q_max - q_min) with q_min = -100: the unconfident rule's
+    term is the spread, 100 (not q_max + q_min), so it ranks after both confident rules."""
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=10))
+    features, nothing_known = np.array([True, True, True, False]), np.array([False, False, False, True])
+    learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11), (f1, 11), (f2, 11); no error yet
+    assert [learner.rule(s)[0] for s in (1, 2, 3)] == [(0,), (1,), (2,)]
+    eta = learner.config.eta
+    learner.q[1:4], learner.e[1:4], learner.i[1:4] = [-95.0, 0.0, -50.0], [1.0, 0.0, 1.0], [eta, 0, eta]
+    # Next target -100: ranks slot 1 0.99 * 5 + 0.01 * 100 = 5.95, slot 3 0.99 * 50 + 1 = 50.5, slot 2
+    # (c = 0) 100. The winner, slot 1, errs by 5 > delta: the first pair, slots 1 and 3, is joined.
+    learner.learn(features, 0b11, -100.0, nothing_known)
+    assert learner.rule(4) == ((0, 2), {0: True, 1: True}) and learner.n_rules == 5
+
+
+def test_rules_that_tie_in_rank_are_joined_in_slot_order_however_many() -> None:
+    """Twenty agreeing rules tie in rank: the first pair joined is the first two of them by slot, also
+    where numpy's default sort (not stable beyond 16 elements) would pick others."""
+    n = 31
+    learner = PartialRuleLearner(n, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=100))
+    features, nothing_known = np.arange(n) < 30, np.arange(n) == 30
+    learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11) ... (f29, 11), in slots 1 ... 30
+    assert learner.rule(11) == ((10,), {0: True, 1: True}) and learner.n_rules == 31
+    eta = learner.config.eta
+    # Next target 100 (spread 100). Slot 1 wins (c = 0.99, e = 0) and errs by 50; slots 2-10 know
+    # nothing (rank 100); slots 11-30 predict the target (rank 0.01 * 100, all equal).
+    learner.q[1], learner.e[1], learner.i[1] = 150.0, 0.0, eta
+    learner.q[2:11], learner.e[2:11], learner.i[2:11] = 0.0, 0.0, 0
+    learner.q[11:31], learner.e[11:31], learner.i[11:31] = 100.0, 10.0, eta
+    learner.learn(features, 0b11, 100.0, nothing_known)
+    assert learner.rule(31) == ((10, 11), {0: True, 1: True}) and learner.n_rules == 32
+
+
+def test_with_one_target_seen_the_unknown_is_worth_that_target() -> None:
+    """q_min = q_max = 10: an unconfident guess is 10 exactly, so the empty rule's 10 beats a confident
+    rule predicting 9 (0.99 * 9 + 0.01 * 10), every time."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0))
+    features = np.array([True, False, False])
+    a = learner._add(features.copy(), 0b11, 0b10)
+    learner.q[a], learner.e[a], learner.i[a] = 9.0, 0.0, learner.config.eta
+    learner.q_min = learner.q_max = 10.0
+    assert all(learner.act(features) != 0b10 for _ in range(50))
+    assert learner.greedy(features) == 0b10  # the greedy policy trusts what is known

@@ -1,0 +1,54 @@
+"""The statistics of a `pr` rule driven through learn(): the confidence index's steps at the edges of
+[q - 2e, q + 2e], its floor, and the count of updates (uses)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
+
+SEEN, NOTHING_KNOWN = np.array([True, False]), np.array([False, True])  # next: no rule, value 0
+
+
+def learner_with_rule(**config: object) -> tuple[PartialRuleLearner, int]:
+    """A learner whose rule (f0, leg 0 steps) was made and updated once with a target equal to its
+    prediction, 0: e becomes 0 and the target lies on the interval's edge, |0 - 0| <= 2 * 0."""
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, **config))  # type: ignore[arg-type]
+    learner.learn(SEEN, 1, 0.0, NOTHING_KNOWN)
+    slot = learner._keys[learner._key(SEEN, 1, 1)]
+    assert (learner.q[slot], learner.e[slot]) == (0.0, 0.0)
+    return learner, slot
+
+
+def test_a_target_on_the_edge_counts_as_inside() -> None:
+    learner, slot = learner_with_rule()
+    assert learner.i[slot] == 1.0 and learner.uses[slot] == 1.0
+
+
+@pytest.mark.parametrize(
+    "target, inside",
+    [
+        (15.0, True),  # 0.96 * 5 = 4.81 off, within 2e = 10.0 (but not within 2 / e)
+        (24.0, False),  # 13.5 off: outside 2e = 10.7 (but within 3e)
+    ],
+)
+def test_the_confidence_index_steps_by_one_inside_and_outside_twice_the_error(target: float, inside: bool) -> None:
+    learner, slot = learner_with_rule()
+    learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, 9.0
+    c = learner._c_table[9]
+    q, e = c * 10.0 + (1.0 - c) * target, c * 5.0 + (1.0 - c) * abs(10.0 - target)
+    assert bool(abs(target - q) <= 2.0 * e) == inside and abs(target - q) > 2.0 / e and abs(target - q) <= 3.0 * e
+    learner.learn(SEEN, 1, target, NOTHING_KNOWN)
+    assert learner.q[slot] == pytest.approx(q) and learner.e[slot] == pytest.approx(e)
+    assert learner.i[slot] == (10.0 if inside else 8.0)
+    assert learner.uses[slot] == 2.0
+
+
+def test_the_confidence_index_never_falls_below_zero() -> None:
+    learner, slot = learner_with_rule(eta=1)  # one step of evidence gives full confidence
+    assert learner.i[slot] == 1.0
+    learner.learn(SEEN, 1, 100.0, NOTHING_KNOWN)  # q 1, e 1: 99 off, outside
+    assert learner.i[slot] == 0.0
+    learner.learn(SEEN, 1, -100.0, NOTHING_KNOWN)  # c = 0: the target replaces q and lies inside
+    assert learner.i[slot] == 1.0 and learner.q[slot] == -100.0 and learner.uses[slot] == 3.0
