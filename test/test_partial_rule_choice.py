@@ -134,3 +134,53 @@ def test_with_one_target_seen_the_unknown_is_worth_that_target() -> None:
     learner.q_min = learner.q_max = 10.0
     assert all(learner.act(features) != 0b10 for _ in range(50))
     assert learner.greedy(features) == 0b10  # the greedy policy trusts what is known
+
+
+def test_the_action_search_agrees_with_brute_force_over_many_partial_rules() -> None:
+    """Random rules with random partial and full commands: the greedy action's winner predicts the best value that
+    any action's winner (its first ranked rule claiming it) predicts, found by trying all 16 actions."""
+    rng = np.random.default_rng(11)
+    n_legs, n_features = 4, 5
+    learner = PartialRuleLearner(n_features, n_legs, np.random.default_rng(0), PRConfig(tau=0, mu=200))
+    for _ in range(60):
+        view = rng.random(n_features) < 0.3
+        care = (1 << n_legs) - 1 if rng.random() < 0.3 else int(rng.integers(1, 1 << n_legs))  # a third full
+        slot = learner._add(view, care, int(rng.integers(0, 1 << n_legs)) & care)
+        if slot is not None:
+            learner.q[slot], learner.e[slot] = rng.normal(0.0, 10.0), rng.random() * 5.0
+            learner.i[slot] = int(rng.integers(0, learner.config.eta + 1))
+    learner.q_min, learner.q_max = -30.0, 30.0
+    partial = 0
+    for _ in range(300):
+        features = rng.random(n_features) < 0.6
+        ranked = learner.ranking(features)
+        care, val = learner.claims(ranked)
+        partial += int(np.sum(care[:-1] != (1 << n_legs) - 1))
+        best = max(learner.q[ranked[np.flatnonzero((a ^ val) & care == 0)[0]]] for a in range(1 << n_legs))
+        action = learner.greedy(features)
+        assert learner.q[learner.winner(features, action)] == best
+        assert learner.value(features) == best
+    assert partial > 1000  # the searches met many partial claims
+
+
+def test_equal_values_go_to_the_more_relevant_rule_however_many() -> None:
+    """Thirty rules naming every leg, ranked by relevance; twenty of them tie on the best value: the greedy
+    action is the most relevant of those twenty's (numpy's default sort is not stable beyond 16)."""
+    learner = PartialRuleLearner(1, 6, np.random.default_rng(0), PRConfig(tau=0))
+    on = np.array([True])
+    slots = [learner._add(on.copy(), 0b111111, action) for action in range(30)]
+    learner.i[slots], learner.e[slots] = learner.config.eta, np.arange(30.0)  # relevance falls with the slot
+    learner.q[slots] = [3.0] * 10 + [5.0] * 20
+    assert learner.ranking(on).tolist() == slots + [0]
+    assert learner.greedy(on) == 10 and learner.winner(on, 10) == slots[10]
+
+
+def test_a_rule_behind_a_more_relevant_one_with_the_same_command_wins_nothing() -> None:
+    """A (both legs: 01) is more relevant than C (01 too), so A wins 01 even though C predicts more;
+    the best action is B's 10 (5 > A's 1)."""
+    learner = PartialRuleLearner(2, 2, np.random.default_rng(0), PRConfig(tau=0))
+    a, b, c = (learner._add(np.array([i == 0, i == 2]), 0b11, val) for i, val in enumerate((0b01, 0b10, 0b01)))
+    learner.q[[a, b, c]], learner.e[[a, b, c]], learner.i[[a, b, c]] = [1.0, 5.0, 9.0], [0.0, 1.0, 2.0], 10
+    both = np.array([True, True])
+    assert learner.ranking(both).tolist() == [a, b, c, 0]
+    assert learner.greedy(both) == 0b10 and learner.value(both) == 5.0 and learner.winner(both, 0b01) == a
