@@ -184,3 +184,31 @@ def test_a_rule_behind_a_more_relevant_one_with_the_same_command_wins_nothing() 
     both = np.array([True, True])
     assert learner.ranking(both).tolist() == [a, b, c, 0]
     assert learner.greedy(both) == 0b10 and learner.value(both) == 5.0 and learner.winner(both, 0b01) == a
+
+
+def test_leg_rules_claim_the_orders_tried_on_their_free_leg() -> None:
+    """After "leg 0 steps, leg 1 descends" (01): "leg 0 steps" claims 01 only (leg 1 only seen
+    descending), "leg 1 descends" claims 01 too; the untried leg rules and the empty rule claim as made."""
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True))
+    on = np.array([True])
+    learner.learn(on, 0b01, 1.0, on)
+    assert [learner.rule(s)[1] for s in range(1, 5)] == [{0: False}, {0: True}, {1: False}, {1: True}]
+    care, val = learner.claims(np.arange(5))
+    assert care.tolist() == [0, 0b01, 0b11, 0b11, 0b10] and val.tolist() == [0, 0, 0b01, 0b01, 0b10]
+
+
+def test_every_lookup_after_learning_sees_the_rules_as_they_are() -> None:
+    """After each learn(), the situations it looked up rank as a learner without the cache ranks them,
+    also when the learn generated rules after updating (the cache's version must have moved on)."""
+    rng = np.random.default_rng(2)
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=2, mu=40, protect=0))
+    situations = [np.array(s) for s in ([1, 1, 1, 0], [1, 1, 0, 1], [0, 1, 1, 1])]
+    for step in range(120):
+        now = situations[step % 3] if step % 4 else situations[0]
+        after = now if step % 2 else situations[(step + 1) % 3]
+        learner.learn(now.astype(bool), int(rng.integers(4)), float(rng.normal(0, 10)), after.astype(bool))
+        fresh = copy.deepcopy(learner)
+        fresh._cache = (-1, b"", ())
+        for looked_up in (after, now):
+            assert learner.ranking(looked_up.astype(bool)).tolist() == fresh.ranking(looked_up.astype(bool)).tolist()
+    assert learner.rules_generated > 30 and learner.rules_removed > 0

@@ -52,3 +52,19 @@ def test_the_confidence_index_never_falls_below_zero() -> None:
     assert learner.i[slot] == 0.0
     learner.learn(SEEN, 1, -100.0, NOTHING_KNOWN)  # c = 0: the target replaces q and lies inside
     assert learner.i[slot] == 1.0 and learner.q[slot] == -100.0 and learner.uses[slot] == 3.0
+
+
+def test_a_fresh_learner_has_taken_no_step_and_generated_no_rule() -> None:
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(leg_rules=True))
+    assert (learner.steps, learner.rules_generated, learner.rules_removed, learner.n_rules) == (0, 0, 0, 5)
+    assert np.all(learner.created[:5] == 0) and np.all(learner.last_win[:5] == 0)
+    for _ in range(3):
+        learner.learn(np.array([True, False, True]), 0b01, 1.0, np.array([False, True, False]))
+    assert learner.steps == 3 and learner.rules_generated == 2  # the rules (f0, 01) and (f2, 01)
+
+
+@pytest.mark.parametrize("n_features, n_legs", [(0, 6), (24, 0), (24, 63)])
+def test_sizes_out_of_range_are_refused_in_words(n_features: int, n_legs: int) -> None:
+    with pytest.raises(ValueError) as error:
+        PartialRuleLearner(n_features, n_legs, np.random.default_rng(0))
+    assert str(error.value) == "n_features must be positive and n_legs in [1, 62]"
