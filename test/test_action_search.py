@@ -67,3 +67,15 @@ def test_the_walk_follows_the_counts_leg_by_leg() -> None:
     keep "step". Leg 3: 1 of 1: descend. Leg 1, named by no clause, keeps the default's 0: 0100.
     (A depth-first search, default first, would return 0001: as valid, but not the walk's.)"""
     assert find_action(0, 0, [(0b1000, 0b1000), (0b0101, 0b0101)], 0b1101) == 0b0100
+
+
+def test_repeated_points_are_escaped_by_flipping_the_default_in_counting_order() -> None:
+    """Eight clauses naming all three legs, but only two distinct points, 000 and 001 (rules with the
+    same orders on these legs repeat them): the counts reach 8, so the walk cannot decide, and the
+    candidates default ^ k (k = 0, 1, 2, ...) give the first free one, 010. (A depth-first search would
+    return 100.)"""
+    clauses = [(0b111, 0b000)] * 4 + [(0b111, 0b001)] * 4
+    assert find_action(0, 0, clauses, 0b000) == 0b010
+    # The command's leg 3 kept, leg 4 (named by no one) from the default; from 001: 000, then 011.
+    assert find_action(0b1000, 0b1000, clauses, 0b10001) == 0b11011
+    assert find_action(0, 0, [(0b11, v) for v in range(4)] * 2, 0b01) is None  # all four points taken
