@@ -53,3 +53,14 @@ def test_a_handcoded_checkpoint_without_exploration_explores_not(tmp_path):
     assert meta.pop("exploration") == 0.2
     _write(path, arrays, meta)
     assert load_checkpoint(path)[0].exploration == 0.0
+
+
+def test_exploration_at_its_edges_loads_and_a_missing_extra_is_empty(tmp_path):
+    for exploration in (0.0, 1.0):
+        learner = make_learner("handcoded", 0, np.random.default_rng(0), handcoded_exploration=exploration)
+        path = save_checkpoint(learner, tmp_path / "gait.npz", extra={"seed": 3})
+        assert load_checkpoint(path)[0].exploration == exploration and load_checkpoint(path)[1] == {"seed": 3}
+    arrays, meta = _arrays_and_meta(path)
+    del meta["extra"]
+    _write(path, arrays, meta)
+    assert load_checkpoint(path)[1] == {}
