@@ -34,3 +34,16 @@ def test_info_reports_the_veto_and_the_advance():
     assert set(info) == {"vetoed", "advance"} and info["vetoed"] is False and reward == info["advance"]
     _, reward, _, _, info = env.step(0b111111)  # every leg in the air: vetoed
     assert info == {"vetoed": True, "advance": 0.0} and reward == -50.0
+
+
+def test_an_unseeded_first_reset_takes_its_seed_from_gymnasiums_np_random():
+    """Without a seed, reset() draws the run's seed from np_random (all 63 bits), so an environment
+    whose np_random was seeded (gymnasium's reset(seed) does this) starts where that seed's run does."""
+    import gymnasium as gym
+
+    env, reference = HexapodGaitEnv(), HexapodGaitEnv()
+    env._np_random, _ = gym.utils.seeding.np_random(5)
+    drawn, _ = gym.utils.seeding.np_random(5)
+    env.reset()
+    reference.reset(seed=int(drawn.integers(2**63)))
+    assert np.array_equal(env.task.robot.positions, reference.task.robot.positions)
