@@ -1,6 +1,6 @@
 """Write docs/results/mutation.md from the results of a `mutmut run` (`make mutate`).
 
-Usage: ``python scripts/mutation_report.py [--reasons FILE] [--out FILE]`` from the checkout, after
+Usage: ``python scripts/mutation_report.py [--reasons FILE] [--out FILE] [--note TEXT]`` from the checkout, after
 ``mutmut run``. Reads mutmut's own result files (mutants/**/*.meta) through mutmut's API, counts
 the mutants per module, and lists every survivor with its changed lines and the reason it survives,
 taken from the reasons file (``<mutant name>: <one line>``; a name with ``*`` is an fnmatch pattern,
@@ -56,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reasons", type=Path, default=REASONS, help="reasons file (default: %(default)s)")
     parser.add_argument("--out", type=Path, default=OUT, help="report to write (default: %(default)s)")
+    parser.add_argument("--note", default="", help="a paragraph on how this run was made, put under the title")
     args = parser.parse_args(argv)
     reasons = read_reasons(args.reasons)
     counts: dict[str, Counter[str]] = {}
@@ -83,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
              f"Written by `make mutate` (mutmut {mutmut_version}, then `scripts/mutation_report.py`): every "
              "mutant of the modules below is run against the ROS-free tests (`pytest -m 'not ros'`) that "
              "cover the mutated function. Score = killed / mutants.", "",
+             *([args.note, ""] if args.note else []),
              "Modules mutated (setup.cfg, `[mutmut] only_mutate`): " + ", ".join(f"`{p}`" for p in
                                                                             config().only_mutate) + ".", "",
              "| module | mutants | killed | survived | no tests | timeout | score |",
