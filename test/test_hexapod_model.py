@@ -26,6 +26,7 @@ from hexapod_sim.model import (
     leg_mask,
     transition,
 )
+from pv_gait.core.features import feature_names
 
 X = Geometry().half_swing
 TRIPOD_POSTURE = [-X if leg in ("L1", "R2", "L3") else X for leg in LEGS]  # tripod A behind, B advanced
@@ -343,3 +344,43 @@ def test_the_robot_s_own_geometry_decides_its_measurements_and_its_stability():
     HexapodModel(np.random.default_rng(0), Geometry(stability_margin=10.0)).set_state(*state)
     with pytest.raises(ValueError, match="^the legs on the ground do not support the body$"):
         HexapodModel(np.random.default_rng(0), Geometry(stability_margin=40.0)).set_state(*state)
+
+
+def test_plan_measures_with_the_robots_own_geometry():
+    """A tripod step from all legs at their rear end swings each stepping leg by the full swing 2X."""
+    for half_swing in (10.0, 25.0):
+        robot = HexapodModel(np.random.default_rng(0), Geometry(half_swing=half_swing, leg_pitch=60.0))
+        robot.set_state([-half_swing] * 6, [False] * 6)
+        positions, in_air, _ = robot.plan(0b010101)
+        assert [positions[j] for j in (0, 2, 4)] == [half_swing] * 3 and in_air == [True, False] * 3
+
+
+def test_refusals_are_in_words():
+    with pytest.raises(TypeError) as error:
+        HexapodModel(np.random.RandomState(0))
+    assert str(error.value) == "rng must be a numpy.random.Generator"
+    with pytest.raises(ValueError) as error:
+        feature_names(-2)
+    assert str(error.value) == "n_irrelevant must be >= 0, got -2"
+
+
+def test_the_centre_of_mass_must_lie_the_margin_inside_the_support():
+    """All six feet at their neutral positions: the section at the centre line is [-70, 70] (the front
+    and rear feet 70 from the centre), so margins below 70 hold and margins beyond do not."""
+    assert is_statically_stable([True] * 6, [0.0] * 6, Geometry(stability_margin=60.0))
+    assert not is_statically_stable([True] * 6, [0.0] * 6, Geometry(stability_margin=75.0))
+
+
+def test_the_motions_start_is_checked_with_the_margin():
+    """L1 in the air lands while the other five push: before the motion they support alone, with the
+    section's front end at (-25 + 70 - 25) / 2 = 10; after it L1's foot adds a front end of 72.5."""
+    positions, in_air = [25.0, -25.0, 0.0, -25.0, 0.0, 0.0], [True] + [False] * 5
+    assert transition(positions, in_air, 0, Geometry(stability_margin=5.0)) is not None
+    assert transition(positions, in_air, 0, Geometry(stability_margin=15.0)) is None
+
+
+def test_the_motions_end_is_checked_with_the_margin():
+    """Tripod A from all feet at 0: L2, R1 and R3 push back by 25, which leaves the section's front end
+    at (-25 + 45) / 2 = 10 (it was 35 before the motion)."""
+    assert transition([0.0] * 6, [False] * 6, TRIPOD_A, Geometry(stability_margin=5.0)) is not None
+    assert transition([0.0] * 6, [False] * 6, TRIPOD_A, Geometry(stability_margin=15.0)) is None

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pv_gait.core.learners.partial_views import PartialViewLearner, PVConfig, confidence_table, interval_similarity
+from pv_gait.core.learners.partial_views import _C, PartialViewLearner, PVConfig, confidence_table, interval_similarity
+from pv_gait.core.seeding import spawn_rngs
+from pv_gait.core.task import GaitTask
 
 
 def learner(n_features: int = 4, n_actions: int = 3, seed: int = 0, **cfg) -> PartialViewLearner:
@@ -359,3 +361,27 @@ def test_views_generated_on_a_surprise_are_eliminated_once_they_merely_copy_thei
     assert pv.views_generated == generated  # nothing surprising any more: no new views
     assert pv.views_removed == generated and pv.n_views == pv.n_features
     assert pv.in_use[: pv.n_features].all()
+
+
+def test_the_redundancy_inputs_stay_equal_to_a_recomputation_through_removals() -> None:
+    rngs = spawn_rngs(4)
+    task = GaitTask(rngs["robot"], rngs["features"])
+    learner = PartialViewLearner(24, 64, rngs["learner"], PVConfig(mu=200, lam=0.6))
+    features = task.reset()
+    orphaned = 0
+    for _ in range(1500):
+        action = learner.act(features)
+        reward, _ = task.step(action)
+        following = task.observe()
+        in_use, masks, parents = learner.in_use.copy(), learner.masks.copy(), learner.parents.copy()
+        learner.learn(features, action, reward, following)
+        same = in_use & learner.in_use & (masks == learner.masks).all(axis=1)  # views that stayed
+        orphaned += int(((parents >= 0) & (learner.parents == -1))[same].sum())  # lost a component
+        generated = np.flatnonzero(learner.in_use[24:]) + 24
+        fresh = np.where(learner.stats[generated, :, _C] >= learner.config.beta,
+                         learner._component_similarity(generated, slice(None)), np.inf)
+        assert np.array_equal(learner._judged[generated], fresh)
+        # A removed view is nobody's component any more.
+        assert not np.isin(learner.parents[learner.in_use], np.flatnonzero(~learner.in_use)).any()
+        features = following
+    assert learner.views_removed > 300 and orphaned > 50

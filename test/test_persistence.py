@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import re
 import zipfile
 
@@ -123,11 +124,10 @@ def test_damaged_foreign_and_incompatible_checkpoints_are_refused_clearly(tmp_pa
         entries = {n: z.read(n) for n in z.namelist()}
     with np.load(io.BytesIO(good)) as d:
         arrays = {k: d[k] for k in d.files}
-    import json
 
     meta = json.loads(arrays["meta"].tobytes())
     for change, message in [({"version": 99}, "format version 99"), ({"kind": "sarsa"}, "unknown learner kind")]:
-        bad = dict(arrays, meta=np.frombuffer(json.dumps({**meta, **change}).encode(), dtype=np.uint8))
+        bad = dict(arrays, meta=meta_bytes({**meta, **change}))
         np.savez(tmp_path / "bad.npz", **bad)
         with pytest.raises(CheckpointError, match=message):
             load_checkpoint(tmp_path / "bad.npz")
@@ -188,17 +188,20 @@ def test_fuzzed_checkpoints_give_a_clear_error_or_a_valid_learner(tmp_path_facto
 
 
 def _arrays_and_meta(path) -> tuple[dict, dict]:
-    import json
 
     with np.load(path) as d:
         arrays = {k: d[k] for k in d.files}
     return arrays, json.loads(arrays.pop("meta").tobytes())
 
 
-def _write(path, arrays: dict, meta: dict) -> None:
-    import json
+def meta_bytes(meta: object) -> np.ndarray:
+    """A meta entry as checkpoints store it: the JSON text's bytes."""
+    return np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
 
-    np.savez(path, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+
+def _write(path, arrays: dict, meta: dict) -> None:
+
+    np.savez(path, meta=meta_bytes(meta), **arrays)
 
 
 def _set(name: str, index, value):
@@ -331,3 +334,52 @@ def test_save_makes_missing_directories_and_replaces_a_crash_s_leftover(tmp_path
 
     with pytest.raises(TypeError, match="^cannot checkpoint a GreedyPolicy$"):
         save_checkpoint(GreedyPolicy(learner), tmp_path / "x.npz")
+
+
+def refusal(path) -> str:
+    with pytest.raises(CheckpointError) as error:
+        load_checkpoint(path)
+    return str(error.value)
+
+
+def test_a_file_that_is_not_an_npz_archive_is_refused_with_the_readers_reason(tmp_path):
+    path = tmp_path / "text.npz"
+    path.write_bytes(b"hello, I am not a checkpoint")
+    words = refusal(path)  # numpy's own reason follows the exception's name; its wording is numpy's
+    assert words.startswith(f"checkpoint {path}: not a readable .npz file (ValueError: ") and words.endswith(")")
+    assert "pickle" in words  # not a zip archive, so numpy took it for a pickle and refused to load one
+    assert refusal(tmp_path / "none.npz") == f"checkpoint {tmp_path / 'none.npz'}: no such file"
+
+
+@pytest.mark.parametrize(
+    "entries, problem",
+    [
+        ({"weights": np.zeros(3)}, "no 'meta' entry (not a pv_gait checkpoint)"),
+        ({"meta": meta_bytes(["format", "pv_gait-checkpoint"])}, "not a pv_gait checkpoint"),
+        ({"meta": meta_bytes({"format": "something else", "version": 1})}, "not a pv_gait checkpoint"),
+    ],
+)
+def test_an_archive_of_something_else_is_refused_in_words(tmp_path, entries, problem):
+    path = tmp_path / "foreign.npz"
+    np.savez(path, **entries)
+    assert refusal(path) == f"checkpoint {path}: {problem}"
+
+
+def test_a_handcoded_checkpoint_without_exploration_explores_not(tmp_path):
+    path = save_checkpoint(make_learner("handcoded", 0, np.random.default_rng(0), handcoded_exploration=0.2),
+                           tmp_path / "gait.npz")
+    arrays, meta = _arrays_and_meta(path)
+    assert meta.pop("exploration") == 0.2
+    _write(path, arrays, meta)
+    assert load_checkpoint(path)[0].exploration == 0.0
+
+
+def test_exploration_at_its_edges_loads_and_a_missing_extra_is_empty(tmp_path):
+    for exploration in (0.0, 1.0):
+        learner = make_learner("handcoded", 0, np.random.default_rng(0), handcoded_exploration=exploration)
+        path = save_checkpoint(learner, tmp_path / "gait.npz", extra={"seed": 3})
+        assert load_checkpoint(path)[0].exploration == exploration and load_checkpoint(path)[1] == {"seed": 3}
+    arrays, meta = _arrays_and_meta(path)
+    del meta["extra"]
+    _write(path, arrays, meta)
+    assert load_checkpoint(path)[1] == {}
