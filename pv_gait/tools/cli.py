@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.set_defaults(func=cmd_inspect)
 
     from pv_gait.tools import bag as bag_cli
-    from pv_gait.tools import bench, bringup, compare, experiments, faults, paramdoc, replay, soak, tuning
+    from pv_gait.tools import bench, bringup, compare, experiments, faults, paramdoc, probe, replay, soak, tuning
 
     experiments.add_parser(sub)
     bench.add_parser(sub)
@@ -125,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_parser(sub)
     soak.add_parser(sub)
     tuning.add_parser(sub)
+    probe.add_parser(sub)
     paramdoc.add_parser(sub)
     return parser
 

@@ -1,0 +1,42 @@
+"""`pv-gait probe`: settings parsed by the configuration's own field types and checks, and a run that
+reports the tuning seeds only."""
+
+from __future__ import annotations
+
+import pytest
+
+from pv_gait.tools.cli import main
+from pv_gait.tools.probe import parse_settings, probe_seed
+
+
+def test_settings_take_the_type_of_their_field():
+    assert parse_settings("pr", ["tau=2", "leg_rules=true", "horizon=100", "claim_tried=False"]) == {
+        "tau": 2, "leg_rules": True, "horizon": 100.0, "claim_tried": False}
+    assert parse_settings("pv", ["lam=0.5"]) == {"lam": 0.5}
+
+
+@pytest.mark.parametrize(
+    "pairs, words",
+    [
+        (["tau"], "expected <field>=<value> with a field of PRConfig"),
+        (["alpha=1"], "expected <field>=<value> with a field of PRConfig"),
+        (["tau=two"], "tau takes an integer"),
+        (["beta=high"], "beta takes a number"),
+        (["leg_rules=yes"], "leg_rules takes true or false"),
+        (["delta=-1"], "delta must be >= 0"),
+    ],
+)
+def test_bad_settings_are_refused_before_any_run(pairs, words):
+    with pytest.raises(ValueError, match=words):
+        parse_settings("pr", pairs)
+
+
+def test_a_probe_runs_the_tuning_seeds_and_summarises_them(capsys):
+    assert main(["probe", "--seeds", "2", "--steps", "300", "--jobs", "1", "--set", "tau=0"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("seed 100: final") and lines[1].startswith("seed 101: final")
+    assert lines[2].startswith("pr tau=0, 300 steps, tuning seeds 100-101: final ")
+    run = probe_seed(("pr", {"tau": 0}, 100, 300))
+    assert lines[0] == f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}"
+    assert probe_seed(("pr", {"tau": 0}, 100, 300)) == run  # the same seed, the same numbers
+    assert main(["probe", "--set", "tau=two"]) == 2
