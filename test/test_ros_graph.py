@@ -263,7 +263,7 @@ def test_bringup_stops_on_a_signal_and_leaves_no_orphans(tmp_path, sig):
         time.sleep(0.2)
     assert _alive(children) == []  # no orphans, even after SIGKILL of bringup
     if sig == signal.SIGINT:
-        assert proc.returncode == 0, err
+        assert proc.returncode == 0, out + err  # stdout lists each node's exit code
         assert "steps:" in out and "(finalised)" in out
         bag = next(runs.iterdir())
         assert (bag / "metadata.yaml").exists()
