@@ -56,12 +56,9 @@ def test_pv_learns_well_above_its_broken_variants_and_q_learning(final_average):
 
 def test_the_greedy_policy_after_training_walks(trained):
     """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random."""
-    from pv_gait.tools.compare import GreedyPolicy, evaluate
+    from pv_gait.tools.compare import evaluate_learner
 
-    scores = []
-    for seed in SEEDS:
-        policy = GreedyPolicy(trained("pv", seed).learner)
-        scores.append(evaluate(lambda obs: policy.act(obs.view(bool)), 0, seed))
+    scores = [evaluate_learner(trained("pv", seed).learner, 0, seed) for seed in SEEDS]
     assert np.mean(scores) > 4.0  # measured 9.62; all-descend 0.02, random -41.2
     assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
 
@@ -71,11 +68,10 @@ def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_
         # Under `make mutate` (mutmut sets this): 28 s for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
-    from pv_gait.tools.compare import GreedyPolicy, evaluate
+    from pv_gait.tools.compare import evaluate_learner
 
     assert final_average("pr") > 2.0  # measured 6.65; beta 0.5 ends at -7.38, eta 1 at -4.91
-    policies = {seed: GreedyPolicy(trained("pr", seed).learner) for seed in SEEDS}
-    scores = [evaluate(lambda obs: policies[seed].act(obs.view(bool)), 0, seed) for seed in SEEDS]
+    scores = [evaluate_learner(trained("pr", seed).learner, 0, seed) for seed in SEEDS]
     assert np.mean(scores) > -20.0  # measured -5.93; random -41.2, the worst command -50
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from pv_gait.core.gait import is_tripod_gait
 from pv_gait.core.learners import PRConfig, PVConfig, QConfig
-from pv_gait.core.runner import run
+from pv_gait.core.runner import RunResult, run
 from pv_gait.core.stats import first_crossing
 from pv_gait.core.task import FALL_REWARD, OPTIMAL_AVERAGE, TaskConfig
 
@@ -69,12 +69,17 @@ class ArmRun:
     """Whether the final tenth walks a tripod (>= 80% of its executed stepping commands)."""
 
 
+def final_tripod(result: RunResult) -> bool:
+    """Whether the final FINAL_FRACTION of a run walks a tripod (>= 80% of its executed stepping commands)."""
+    steps = result.rewards.size
+    tail = slice(steps - int(steps * FINAL_FRACTION), steps)
+    return bool(is_tripod_gait(result.actions[tail], result.rewards[tail] == FALL_REWARD))
+
+
 def run_arm(job: tuple[Arm, int, int]) -> ArmRun:
     """Run ``arm`` on ``seed`` for ``steps`` (times its steps_factor): one job of a process pool."""
     arm, seed, steps = job
     steps *= arm.steps_factor
     result = run(arm.algorithm, seed, steps, arm.task, arm.pv, arm.q, pr_config=arm.pr)
-    tail = slice(steps - int(steps * FINAL_FRACTION), steps)
-    tripod = is_tripod_gait(result.actions[tail], result.rewards[tail] == FALL_REWARD)
     return ArmRun("", arm.label, seed, bin_rewards(result.rewards), result.vetoes, result.values_stored, result.seconds,
-                  steps, bool(tripod))
+                  steps, final_tripod(result))

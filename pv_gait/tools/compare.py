@@ -80,13 +80,18 @@ def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
     return total / steps
 
 
+def evaluate_learner(learner: Any, k: int, seed: int) -> float:
+    """:func:`evaluate` of ``learner``'s greedy policy (learning off, no exploration)."""
+    greedy = GreedyPolicy(learner)
+    return evaluate(lambda obs: greedy.act(obs.view(bool)), k, seed)
+
+
 def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:
     """Run one job (in a worker process); ``evaluate_greedy=False`` skips the greedy evaluation."""
     if job.learner in OWN:
         result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k),
                      **own_configs(job.learner, dict(job.params)))
-        greedy = GreedyPolicy(result.learner)
-        score = evaluate(lambda obs: greedy.act(obs.view(bool)), job.k, job.seed) if evaluate_greedy else float("nan")
+        score = evaluate_learner(result.learner, job.k, job.seed) if evaluate_greedy else float("nan")
         return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score,
                        result.rewards)
     from pv_gait.tools.peers import run_peer

@@ -12,13 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.arms import FINAL_FRACTION, bin_rewards, final_means
-from pv_gait.core.gait import is_tripod_gait
+from pv_gait.core.arms import bin_rewards, final_means, final_tripod
 from pv_gait.core.learners import PRConfig, PVConfig
-from pv_gait.core.learners.base import GreedyPolicy
 from pv_gait.core.runner import run
-from pv_gait.core.task import FALL_REWARD
-from pv_gait.tools.compare import TUNE_SEED_BASE, evaluate
+from pv_gait.tools.compare import TUNE_SEED_BASE, evaluate_learner
 
 #: The learners a probe can configure: their runner keyword and configuration class.
 CONFIGS: dict[str, tuple[str, type]] = {"pr": ("pr_config", PRConfig), "pv": ("pv_config", PVConfig)}
@@ -68,11 +65,8 @@ def probe_seed(job: tuple[str, dict[str, Any], int, int]) -> ProbeRun:
     algorithm, settings, seed, steps = job
     keyword, cls = CONFIGS[algorithm]
     result = run(algorithm, seed, steps, **{keyword: cls(**settings)})
-    tail = slice(steps - int(steps * FINAL_FRACTION), steps)
-    greedy = GreedyPolicy(result.learner)
-    return ProbeRun(seed, float(final_means(bin_rewards(result.rewards))),
-                    bool(is_tripod_gait(result.actions[tail], result.rewards[tail] == FALL_REWARD)),
-                    evaluate(lambda obs: greedy.act(obs.view(bool)), 0, seed))
+    return ProbeRun(seed, float(final_means(bin_rewards(result.rewards))), final_tripod(result),
+                    evaluate_learner(result.learner, 0, seed))
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
