@@ -8,9 +8,10 @@ import numpy as np
 from pv_gait.core.learners.partial_rules import find_action
 
 
-def random_case(rng: np.random.Generator) -> tuple[int, int, int, list[tuple[int, int]], list[int]]:
+def random_case(rng: np.random.Generator) -> tuple[int, int, int, list[tuple[int, int]], int, list[int]]:
     """A command over 0-2 of 6 legs and a few clauses on the others, whose covered counts sum to less
-    than the candidates (so the counting walk decides), with the default covered (so it must walk)."""
+    than the candidates (so the counting walk decides), with the default covered (so it must walk).
+    Returns (care, val, default, clauses, the legs the clauses name, the valid actions)."""
     legs = 6
     while True:
         care = int(rng.integers(0, 1 << legs)) & int(rng.integers(0, 1 << legs)) & int(rng.integers(0, 1 << legs))
@@ -31,18 +32,15 @@ def random_case(rng: np.random.Generator) -> tuple[int, int, int, list[tuple[int
         covered = any((bits & r) == v for r, v in clauses)
         if clauses and covered and sum(2.0 ** (free - r.bit_count()) for r, _ in clauses) < 2.0 ** free:
             ok = [x for x in range(1 << legs) if (x & care) == val and all((x & r) != v for r, v in clauses)]
-            return care, val, default, clauses, ok
+            return care, val, default, clauses, span, ok
 
 
 def test_the_counting_walk_finds_a_valid_action() -> None:
     rng = np.random.default_rng(21)
     for _ in range(3000):
-        care, val, default, clauses, ok = random_case(rng)
+        care, val, default, clauses, span, ok = random_case(rng)
         found = find_action(care, val, clauses, default)
         assert found in ok
-        span = 0
-        for r, _ in clauses:
-            span |= r
         assert found & ~span & ~care == default & ~span & ~care  # legs no one names keep the default
 
 
