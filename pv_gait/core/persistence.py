@@ -33,7 +33,6 @@ from pv_gait.core.learners import (
     QLearner,
 )
 from pv_gait.core.learners.base import Learner
-from pv_gait.core.learners.partial_views import _C, _E, _HI, _I, _LO, _Q
 
 FORMAT = "pv_gait-checkpoint"
 VERSION = 1
@@ -132,13 +131,14 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
     _need(bool(np.all((parents >= -1) & (parents < cap))), "component indices out of range")
     stats = records[:cap]
     _need(bool(np.all(np.isfinite(stats[..., :4]))), "statistics contain NaN or infinity")
-    q, e, i, c = (stats[..., k] for k in (_Q, _E, _I, _C))
+    i = stats[..., 2]
     _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")
-    _need(bool(np.allclose(c, learner._c_table[i.astype(np.int64)])), "confidences disagree with their indices")
-    _need(bool(np.all(e >= 0)), "negative error estimates")
-    _need(bool(np.allclose(stats[..., _LO], q - 2 * e) and np.allclose(stats[..., _HI], q + 2 * e)),
+    _need(bool(np.allclose(stats[..., 3], learner._c_table[i.astype(np.int64)])), "confidences disagree with their indices")
+    _need(bool(np.all(stats[..., 1] >= 0)), "negative error estimates")
+    q, e = stats[..., 0], stats[..., 1]
+    _need(bool(np.allclose(stats[..., 4], q - 2 * e) and np.allclose(stats[..., 5], q + 2 * e)),
           "intervals disagree with q and e")
-    _need(bool(np.allclose(arrays["score"], c / (1 + e))), "winner scores disagree with c and e")
+    _need(bool(np.allclose(arrays["score"], stats[..., 3] / (1 + e))), "winner scores disagree with c and e")
     _need(bool(np.array_equal(records[cap], learner._records[cap])), "the missing-component record is damaged")
     keys = [np.packbits(m).tobytes() for m in masks[in_use]]
     _need(len(keys) == len(set(keys)), "duplicate views")
