@@ -29,6 +29,7 @@ def test_act_guesses_with_the_seed_papers_formula_draw_by_draw(commands, sizes) 
     features = np.array([True, False, False])
     slots = [learner._add(features.copy(), care, val) for care, val in commands]
     learner.q[slots], learner.e[slots], learner.i[slots] = 10.0, [5.0, 8.0][: len(slots)], 5
+    learner._tested_in(np.array(slots), features)
     learner.q_min, learner.q_max = -10.0, 30.0
     ranked = slots + [0]
     assert learner.ranking(features).tolist() == ranked
@@ -131,6 +132,7 @@ def test_with_one_target_seen_the_unknown_is_worth_that_target() -> None:
     features = np.array([True, False, False])
     a = learner._add(features.copy(), 0b11, 0b10)
     learner.q[a], learner.e[a], learner.i[a] = 9.0, 0.0, learner.config.eta
+    learner._tested_in(np.array([a]), features)
     learner.q_min = learner.q_max = 10.0
     assert all(learner.act(features) != 0b10 for _ in range(50))
     assert learner.greedy(features) == 0b10  # the greedy policy trusts what is known
@@ -149,6 +151,7 @@ def test_the_action_search_agrees_with_brute_force_over_many_partial_rules() -> 
         if slot is not None:
             learner.q[slot], learner.e[slot] = rng.normal(0.0, 10.0), rng.random() * 5.0
             learner.i[slot] = int(rng.integers(0, learner.config.eta + 1))
+            learner._tested_in(np.array([slot]), view)  # as if tested widely: it competes wherever active
     learner.q_min, learner.q_max = -30.0, 30.0
     partial = 0
     for _ in range(300):

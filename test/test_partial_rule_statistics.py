@@ -68,3 +68,34 @@ def test_sizes_out_of_range_are_refused_in_words(n_features: int, n_legs: int) -
     with pytest.raises(ValueError) as error:
         PartialRuleLearner(n_features, n_legs, np.random.default_rng(0))
     assert str(error.value) == "n_features must be positive and n_legs in [1, 62]"
+
+
+@pytest.mark.parametrize(
+    "target, drop",
+    [
+        (15.0, 0),  # inside: +1, as without the option
+        (24.0, 1),  # 13.5 off, 2e = 10.7: 1.26 intervals out, one step down
+        (60.0, 3),  # 48.1 off, 2e = 13.4: 3.6 intervals out
+        (1000.0, 9),  # far out: down to 0, never below
+    ],
+)
+def test_proportional_confidence_falls_by_the_whole_intervals_the_target_misses(target: float, drop: int) -> None:
+    learner, slot = learner_with_rule(proportional=True)
+    learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, 9.0
+    c = learner._c_table[9]
+    q, e = c * 10.0 + (1.0 - c) * target, c * 5.0 + (1.0 - c) * abs(10.0 - target)
+    assert int(min(abs(target - q) / (2.0 * e), 9.0)) == drop or (drop == 0 and abs(target - q) <= 2.0 * e)
+    learner.learn(SEEN, 1, target, NOTHING_KNOWN)
+    assert learner.i[slot] == (10.0 if drop == 0 else 9.0 - drop)
+
+
+def test_alpha_floors_the_learning_rate_of_a_confident_rule() -> None:
+    """At c = 0.99 the seed paper's rate 1 - c moves q by 1% of the error; alpha = 0.25 by a quarter."""
+    for alpha, moved in ((0.0, 0.01), (0.25, 0.25)):
+        learner, slot = learner_with_rule(alpha=alpha)
+        learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, learner.config.eta
+        learner.learn(SEEN, 1, 110.0, NOTHING_KNOWN)
+        assert learner.q[slot] == pytest.approx(10.0 + moved * 100.0)
+        assert learner.e[slot] == pytest.approx((1.0 - moved) * 5.0 + moved * 100.0)
+    with pytest.raises(ValueError, match="alpha must be in"):
+        PRConfig(alpha=1.5)

@@ -83,16 +83,20 @@ def test_search_finds_the_best_winner_value(learner: PartialRuleLearner) -> None
         assert learner.q[learner.winner(features, action)] == pytest.approx(brute)
 
 
-def test_ranking_lists_the_active_rules_by_relevance_down_to_the_empty_rule(learner: PartialRuleLearner) -> None:
+def test_ranking_lists_the_competing_rules_by_relevance_down_to_the_empty_rule(learner: PartialRuleLearner) -> None:
+    relevant_seen = 0
     for features in situations(20, seed=2):
         ranked = learner.ranking(features)
         assert ranked[-1] == 0 and np.all(learner.in_use[ranked])
         assert np.all(learner.view[ranked][:, ~features].sum(axis=1) == 0)  # all active
+        assert not (learner.support[ranked] & ~features).any()  # and tested in situations like this one
         relevance = learner.confidence(ranked) / (1.0 + learner.e[ranked])
         assert np.all(np.diff(relevance[:-1]) <= 0) and np.all(relevance[:-1] >= relevance[-1])
-        active = learner.active(features)
-        relevant = active[learner.confidence(active) > 0]
-        assert set(relevant.tolist()) <= set(ranked.tolist()) and relevant.size > 0  # every relevant one is in
+        competing = learner.competing(features)
+        relevant = competing[learner.confidence(competing) > 0]
+        assert set(relevant.tolist()) <= set(ranked.tolist())  # every relevant one is in
+        relevant_seen += relevant.size
+    assert relevant_seen > 0
     with pytest.raises(ValueError, match="expected a feature vector of length 24"):
         learner.ranking(np.zeros(23, dtype=bool))
 

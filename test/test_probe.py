@@ -19,7 +19,7 @@ def test_settings_take_the_type_of_their_field():
     "pairs, words",
     [
         (["tau"], "expected <field>=<value> with a field of PRConfig"),
-        (["alpha=1"], "expected <field>=<value> with a field of PRConfig"),
+        (["theta=1"], "expected <field>=<value> with a field of PRConfig"),
         (["tau=two"], "tau takes an integer"),
         (["beta=high"], "beta takes a number"),
         (["leg_rules=yes"], "leg_rules takes true or false"),

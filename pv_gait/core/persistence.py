@@ -160,8 +160,8 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
 
 
 #: The arrays that are a partial-rule learner's whole state.
-PR_ARRAYS = ("view", "care", "val", "in_use", "q", "e", "i", "uses", "seen_step", "seen_descend", "wins", "last_win",
-             "created")
+PR_ARRAYS = ("view", "support", "care", "val", "in_use", "q", "e", "i", "uses", "seen_step", "seen_descend", "wins",
+             "last_win", "created")
 
 
 def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
@@ -176,6 +176,8 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
         _need(arrays[name].dtype == current.dtype, f"array {name!r} has dtype {arrays[name].dtype}, expected {current.dtype}")
     in_use, care, val = arrays["in_use"], arrays["care"], arrays["val"]
     _need(bool(in_use[0]) and not arrays["view"][0].any() and care[0] == 0, "the empty rule is missing")
+    _need(not arrays["support"][0].any(), "the empty rule has a support")
+    _need(not (arrays["view"] & ~arrays["support"])[in_use].any(), "a rule's support lacks a feature of its view")
     _need(bool(np.all((care >= 0) & (care <= learner._all_legs) & ((val & ~care) == 0))), "commands outside the legs")
     stats = np.stack([arrays[k] for k in ("q", "e", "i", "uses", "wins", "last_win", "created")])
     _need(bool(np.all(np.isfinite(stats))), "statistics contain NaN or infinity")
@@ -185,6 +187,7 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     for name in PR_ARRAYS:
         getattr(learner, name)[:] = arrays[name]
     learner._view_f[:] = learner.view
+    learner._support_f[:] = learner.support
     learner._keys = {learner._key(learner.view[s], learner.care[s], learner.val[s]): int(s) for s in np.flatnonzero(in_use)}
     _need(len(learner._keys) == int(in_use.sum()), "duplicate rules")
     learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])

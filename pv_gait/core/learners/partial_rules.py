@@ -18,7 +18,7 @@ Names, explained once (docs/algorithm.md, section "Partial rules"):
 - eps[w]  c e + (1 - c) e_bar: an unconfident rule counts as average.
 - rho     relevance 1 / (1 + eps); the *winner* for an action is the most
           relevant active rule that claims it.
-- m[w]    learning rate max(alpha, 1 / uses): plain averaging first, then alpha.
+- m[w]    learning rate max(alpha, 1 - c): the seed paper's 1 - c, floored at alpha.
 - gamma   discount.  beta  top confidence.  eta  evidence for full confidence.
 - theta   generation threshold in units of e_bar (winner error > theta e_bar).
 - tau     rules generated per wrong prediction.   mu  maximum number of rules.
@@ -55,8 +55,8 @@ class PRConfig:
     generated a rule at most steps and evicted them untested: docs/algorithm.md)."""
     tau: int = 1
     """Maximum number of rules generated per wrong prediction (the seed paper's 3: see delta)."""
-    mu: int = 2500
-    """Maximum number of rules."""
+    mu: int = 2380
+    """Maximum number of rules (2,380 keeps the ten values per rule within pv's 23,808)."""
     protect: int = 1000
     """Steps a generated rule is safe from eviction (time to gather evidence)."""
     horizon: float = 5000.0
@@ -65,6 +65,14 @@ class PRConfig:
     """Also start with the empty-view rules that command a single leg (partial commands)."""
     claim_tried: bool = True
     """A rule claims, on a leg it leaves free, only the orders it has been updated with."""
+    tested_situations: bool = True
+    """A rule competes for actions only in situations holding every feature that was present at all
+    of its updates (its *support*): it never vouches for a kind of situation it was not tested in."""
+    proportional: bool = False
+    """On a miss, lower the confidence index by floor(|target - q| / 2e), at most eta, instead of by 1
+    (the seed paper's future work: confidence moved in proportion to the error)."""
+    alpha: float = 0.0
+    """Floor of the learning rate 1 - c (the sequel's rate separate from confidence; 0: none)."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -76,6 +84,7 @@ class PRConfig:
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
             "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
             "horizon must be > 0": self.horizon > 0,
+            "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
         })
 
 
@@ -185,6 +194,8 @@ class PartialRuleLearner:
         mu = config.mu
         self.view = np.zeros((mu, n_features), dtype=bool)
         self._view_f = np.zeros((mu, n_features), dtype=np.float32)
+        self.support = np.ones((mu, n_features), dtype=bool)  # features present at every update so far
+        self._support_f = np.ones((mu, n_features), dtype=np.float32)
         self.care = np.zeros(mu, dtype=np.int64)  # legs the command names (bit j: leg j)
         self.val = np.zeros(mu, dtype=np.int64)  # their orders (bit j set: step)
         self.in_use = np.zeros(mu, dtype=bool)
@@ -220,10 +231,10 @@ class PartialRuleLearner:
 
     @property
     def values_stored(self) -> int:
-        """Nine learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, wins,
-        last win, creation step): 9 * mu. As in the paper's accounting for views, the rules'
-        features and commands are not counted."""
-        return 9 * self.config.mu
+        """Ten learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, the support
+        mask, wins, last win, creation step): 10 * mu. As in the paper's accounting for views, the
+        rules' features and commands are not counted."""
+        return 10 * self.config.mu
 
     def rule(self, slot: int) -> tuple[tuple[int, ...], dict[int, bool]]:
         """(feature indices, {leg: steps?}) of the rule in ``slot``."""
@@ -244,6 +255,9 @@ class PartialRuleLearner:
             return None
         slot = int(np.argmin(self.in_use))  # the first free slot
         self.view[slot], self._view_f[slot] = view, view
+        # Untested: the support holds every feature (no situation has them all) until the first update.
+        # The empty rule's is empty: it stands for "nothing known" in every situation.
+        self.support[slot] = self._support_f[slot] = slot != 0
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
         self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = 0.0
@@ -292,8 +306,17 @@ class PartialRuleLearner:
             val = np.where(tried, val | only_step, 0)
         return care, val
 
+    def competing(self, features: np.ndarray) -> np.ndarray:
+        """Slots of the rules that compete in a situation: the active ones, and with
+        ``tested_situations`` only those whose support the situation holds (the support contains the
+        view, so such a rule is active)."""
+        if not self.config.tested_situations:
+            return self.active(features)
+        missing = self._support_f @ (~features).astype(np.float32)
+        return np.flatnonzero(self.in_use & (missing == 0))
+
     def ranking(self, features: np.ndarray) -> np.ndarray:
-        """Active rules in relevance order down to the empty rule (those after it claim nothing).
+        """Competing rules in relevance order down to the empty rule (those after it claim nothing).
 
         Relevance is the seed paper's rho * c = c / (1 + e); ties go to the rule with more
         evidence, then to the older slot, so that among unconfident rules the empty one wins.
@@ -307,7 +330,7 @@ class PartialRuleLearner:
         version, cached_key, cached = self._cache
         if version == self._version and cached_key == key:
             return cached
-        slots = self.active(features)
+        slots = self.competing(features)
         score = self.confidence(slots) / (1.0 + self.e[slots])
         ranked = slots[np.lexsort((slots, -self.i[slots], -score))]
         ranked = ranked[: int(np.flatnonzero(ranked == 0)[0]) + 1]
@@ -443,24 +466,36 @@ class PartialRuleLearner:
         active = self.active(features)
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
-        self._update(agree, a, target)
+        self._update(agree, features, a, target)
         if error > cfg.delta and cfg.tau:
             self._generate(agree, q_old, c_old, target)
 
-    def _update(self, rules: np.ndarray, a: int, target: float) -> None:
-        """The seed paper's statistics update (Algorithm 3) on ``rules``: rate 1 - c; the
-        confidence index moves +1 when the target falls in [q - 2e, q + 2e], else -1."""
+    def _update(self, rules: np.ndarray, features: np.ndarray, a: int, target: float) -> None:
+        """The seed paper's statistics update (Algorithm 3) on ``rules``, active in the situation
+        ``features``: rate m = max(alpha, 1 - c); the confidence index moves +1 (up to eta) when the
+        target falls in [q - 2e, q + 2e], else down by 1 (or in proportion to the miss); the support
+        keeps only the features this situation has."""
+        cfg = self.config
         q, e, i = self.q[rules], self.e[rules], self.i[rules]
-        c = self.confidence(rules)
-        e = c * e + (1.0 - c) * np.abs(q - target)
-        q = c * q + (1.0 - c) * target
-        inside = np.abs(target - q) <= 2.0 * e
-        i = np.where(inside, np.where(c < self.config.beta, i + 1.0, i), np.maximum(i - 1.0, 0.0))
+        keep = np.minimum(1.0 - cfg.alpha, self.confidence(rules))  # 1 - m, exactly c when alpha = 0
+        e = keep * e + (1.0 - keep) * np.abs(q - target)
+        q = keep * q + (1.0 - keep) * target
+        miss = np.abs(target - q)
+        inside = miss <= 2.0 * e
+        drop = np.floor(np.minimum(miss / np.maximum(2.0 * e, 1e-300), cfg.eta)) if cfg.proportional else 1.0
+        i = np.where(inside, np.minimum(i + 1.0, cfg.eta), np.maximum(i - drop, 0.0))
+        self._tested_in(rules, features)
         self.q[rules], self.e[rules], self.i[rules] = q, e, i
         self.uses[rules] += 1.0
         self._version += 1
         self.seen_step[rules] |= a
         self.seen_descend[rules] |= ~a & self._all_legs
+
+    def _tested_in(self, rules: np.ndarray, features: np.ndarray) -> None:
+        """Narrow the support of ``rules`` to the features of a situation they were updated in."""
+        self.support[rules] &= features
+        self._support_f[rules] = self.support[rules]
+        self._version += 1
 
     def _generate(self, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float) -> None:
         """Join pairs of agreeing rules, best-ranked first (the seed paper's order: by
