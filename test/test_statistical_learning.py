@@ -9,11 +9,10 @@ training (learning off, 2,000 fresh steps, compare.evaluate): PV 9.62
 (6.70, 1.97, 17.38, 12.44); all-descend scores 0.02, random -41.2, the
 worst command -50.
 
-The partial-rule learner `pr` (issue 13, below its targets), same seeds and length: 6.65
-(12.26, 0.53, 7.13, 6.67); broken: beta 0.5 -7.38, eta 1 -4.91. At this length its generation
-(tau 0: 7.28) and its bootstrapping (gamma 0: 5.58) make no measurable difference, so the test
-cannot catch their loss; its greedy policy scores -5.93 (17.40, -29.61, -13.19, 1.68), below
-all-descend, so only "far above random" is asserted of it.
+The partial-rule learner `pr` (issue 13, below its targets), same seeds and length: 7.00
+(6.15, 6.99, 4.81, 10.04); broken: beta 0.5 -6.82, eta 1 -5.21. At this length its generation
+(tau 0: 13.00) and its bootstrapping (gamma 0: 3.51) do not help, so the test cannot catch their
+loss; its greedy policy scores 5.42 (11.97, 1.67, 4.02, 4.01), above all-descend.
 """
 
 from __future__ import annotations
@@ -63,16 +62,16 @@ def test_the_greedy_policy_after_training_walks(trained):
     assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
 
 
-def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_is_far_above_random(trained, final_average):
+def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_beats_standing_still(trained, final_average):
     if os.environ.get("MUTANT_UNDER_TEST"):
         # Under `make mutate` (mutmut sets this): 28 s for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
     from pv_gait.tools.compare import evaluate_learner
 
-    assert final_average("pr") > 2.0  # measured 6.65; beta 0.5 ends at -7.38, eta 1 at -4.91
+    assert final_average("pr") > 2.0  # measured 7.00; beta 0.5 ends at -6.82, eta 1 at -5.21
     scores = [evaluate_learner(trained("pr", seed).learner, 0, seed) for seed in SEEDS]
-    assert np.mean(scores) > -20.0  # measured -5.93; random -41.2, the worst command -50
+    assert np.mean(scores) > 1.0  # measured 5.42; all-descend 0.02, random -41.2, the worst command -50
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):

@@ -36,7 +36,7 @@ BASELINES: dict[str, dict[str, Any]] = {
             "gae_lambda": 0.95, "ent_coef": 0.01, "clip_range": 0.2, "net_width": 64},
     "xcs": {"p_explore": 0.1, "gamma": 0.9, "e0": 5.0, "beta": 0.1, "pop_size": 2000},
     # PRConfig's defaults (docs/algorithm.md, "Choices made on the tuning seeds").
-    "pr": {"eta": 10, "delta": 30.0, "tau": 1, "mu": 2500, "protect": 1000, "horizon": 5000.0},
+    "pr": {"eta": 10, "delta": 30.0, "tau": 1, "mu": 2380, "protect": 1000, "horizon": 5000.0},
 }
 
 
@@ -79,7 +79,7 @@ def suggest(trial: Any, learner: str) -> dict[str, Any]:
             "eta": trial.suggest_int("eta", 3, 20),
             "delta": trial.suggest_float("delta", 2.0, 40.0, log=True),
             "tau": trial.suggest_int("tau", 1, 5),
-            "mu": trial.suggest_categorical("mu", [1500, 2000, 2500]),
+            "mu": trial.suggest_categorical("mu", [1500, 2000, 2380]),  # 10 mu <= pv's 23,808
             "protect": trial.suggest_categorical("protect", [250, 500, 1000, 2000]),
             "horizon": trial.suggest_categorical("horizon", [1000.0, 5000.0, 20000.0]),
         }
