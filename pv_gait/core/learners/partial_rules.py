@@ -286,7 +286,11 @@ class PartialRuleLearner:
     # -- the rules of a situation ----------------------------------------------
     def active(self, features: np.ndarray) -> np.ndarray:
         """Slots of the active rules: those whose view's features are all present."""
-        missing = self._view_f @ (~features).astype(np.float32)
+        return self._held(self._view_f, features)
+
+    def _held(self, masks_f: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """Slots in use whose feature mask (a row of ``masks_f``) the situation holds entirely."""
+        missing = masks_f @ (~features).astype(np.float32)
         return np.flatnonzero(self.in_use & (missing == 0))
 
     def confidence(self, slots: np.ndarray) -> np.ndarray:
@@ -310,10 +314,7 @@ class PartialRuleLearner:
         """Slots of the rules that compete in a situation: the active ones, and with
         ``tested_situations`` only those whose support the situation holds (the support contains the
         view, so such a rule is active)."""
-        if not self.config.tested_situations:
-            return self.active(features)
-        missing = self._support_f @ (~features).astype(np.float32)
-        return np.flatnonzero(self.in_use & (missing == 0))
+        return self._held(self._support_f if self.config.tested_situations else self._view_f, features)
 
     def ranking(self, features: np.ndarray) -> np.ndarray:
         """Competing rules in relevance order down to the empty rule (those after it claim nothing).
