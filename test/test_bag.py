@@ -394,8 +394,10 @@ def test_replay_under_its_namespace_leaves_the_recorded_topics_alone(graph_run, 
     ros.probe.create_subscription(contract.TOPIC_TYPES[contract.ODOMETRY], "/replay" + contract.ODOMETRY,
                                   moved.append, contract.reader_qos(contract.ODOMETRY))
     subscription(ros.probe, contract.ODOMETRY, original.append)
+    # generous waits: on a loaded machine discovery between two processes can take seconds, and
+    # the whole short bag is sent within milliseconds at rate 20
     cmd = [sys.executable, "-m", "pv_gait.tools.cli", "replay", str(short), "--rate", "20",
-           "--domain-id", os.environ["ROS_DOMAIN_ID"]]
+           "--wait-for-subscribers", "30", "--delay", "2", "--domain-id", os.environ["ROS_DOMAIN_ID"]]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         ros.spin_until(lambda: len(moved) >= 50 or proc.poll() is not None, 60, "replayed odometry under /replay")
@@ -407,6 +409,8 @@ def test_replay_under_its_namespace_leaves_the_recorded_topics_alone(graph_run, 
     assert "under /replay/..." in out
     bad = subprocess.run(cmd[:4] + [str(short), "--rate", "nan"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "positive, finite" in bad.stderr
+    bad = subprocess.run(cmd[:4] + [str(short), "--delay", "-1"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "non-negative, finite" in bad.stderr
 
 
 def test_replay_into_the_feature_detector_reproduces_the_recorded_features(graph_run):

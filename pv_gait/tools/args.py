@@ -37,17 +37,18 @@ nonnegative_int = int_at_least(0, "a non-negative integer")
 graph_steps = int_at_least(1, "a number of steps in 1..10^12", 10**12)
 
 
-def positive_finite(name: str, noun: str) -> Callable[[str], float]:
-    """An argparse type: a finite number > 0 (not nan, not inf); ``name`` and ``noun`` word
-    the errors ("expected <name>, got ..." and "expected a positive, finite <noun>, got ...")."""
+def positive_finite(name: str, noun: str, zero: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0 (>= 0 with ``zero``; not nan, not inf); ``name`` and
+    ``noun`` word the errors ("expected <name>, got ..." and "expected a positive, finite <noun>, got ...")."""
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {name}, got {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"expected a positive, finite {noun}, got {text!r}")
+        if not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+            sign = "non-negative" if zero else "positive"
+            raise argparse.ArgumentTypeError(f"expected a {sign}, finite {noun}, got {text!r}")
         return value
 
     return parse
@@ -57,6 +58,8 @@ def positive_finite(name: str, noun: str) -> Callable[[str], float]:
 positive_number = positive_finite("a positive number", "number")
 #: A finite number of seconds > 0.
 positive_seconds = positive_finite("a number of seconds", "number of seconds")
+#: A finite number of seconds >= 0.
+nonnegative_seconds = positive_finite("a number of seconds", "number of seconds", zero=True)
 
 
 def add_domain_id_argument(parser: argparse.ArgumentParser, what: str = "") -> None:

@@ -12,6 +12,7 @@ or any subscriber.
 from __future__ import annotations
 
 import importlib
+import sys
 import time
 from pathlib import Path
 
@@ -46,16 +47,22 @@ def message_class(type_name: str) -> type:
         raise BagError(f"message type {type_name} is not installed") from None
 
 
-#: Seconds between the writers seeing their readers and the first message.
+#: Default seconds between the writers seeing their readers and the first message.
 MATCH_SETTLE = 0.25
 
 
 def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = None, loop: bool = False,
-           wait_for_subscribers: float = 2.0, quiet: bool = False, namespace: str = "") -> int:
+           wait_for_subscribers: float = 2.0, quiet: bool = False, namespace: str = "",
+           delay: float = MATCH_SETTLE) -> int:
     """Publish the bag's messages with their original timing; returns the number published.
 
     ``namespace``: publish topic T as ``<namespace>T`` (e.g. /replay/hexapod/odom), so that a
-    live graph on the same domain receives nothing of the replay; "" keeps the recorded names."""
+    live graph on the same domain receives nothing of the replay; "" keeps the recorded names.
+    ``wait_for_subscribers``: seconds to wait until every topic has a matched subscriber before
+    the first message (discovery on a loaded machine can take seconds); after that the replay
+    starts anyway and says so on stderr (like ``ros2 bag play``, nobody listening is no error).
+    ``delay``: seconds slept after that, before the first message (``ros2 bag play --delay``),
+    so that the readers have matched the writers too."""
     import math
 
     import rclpy
@@ -63,6 +70,9 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
 
     if not (math.isfinite(rate) and rate > 0):
         raise ValueError(f"--rate must be a positive, finite number, got {rate}")
+    for name, value in (("--wait-for-subscribers", wait_for_subscribers), ("--delay", delay)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {value}")
     namespace = namespace.rstrip("/")
     if namespace and not namespace.startswith("/"):
         raise ValueError(f"--namespace must start with '/', got {namespace!r}")
@@ -82,19 +92,22 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
         while not (matched := all(p.get_subscription_count() for p in pubs.values())) \
                 and time.monotonic() < deadline:
             time.sleep(0.05)  # let late joiners match before the first message
-        if matched:
-            # Discovery is asymmetric: a writer sees a reader before that reader has matched the
-            # writer, and a volatile reader misses what is sent in between (the first message).
-            time.sleep(MATCH_SETTLE)
+        # Discovery is asymmetric: a writer sees a reader before that reader has matched the
+        # writer, and a volatile reader misses what is sent in between (the first messages).
+        time.sleep(delay)
+        if not matched and not quiet:
+            lonely = sorted(namespace + t for t, p in pubs.items() if not p.get_subscription_count())
+            print(f"pv-gait replay: no subscriber matched within {wait_for_subscribers:g} s on {lonely}; "
+                  "publishing anyway", file=sys.stderr)
         while True:
             start_wall, start_bag = None, None
             for msg in read_messages(bag, selected):
                 if start_wall is None:
                     start_wall, start_bag = time.perf_counter(), msg.log_time_ns
                 due = start_wall + (msg.log_time_ns - start_bag) / 1e9 / rate
-                delay = due - time.perf_counter()
-                if delay > 0:
-                    time.sleep(delay)
+                ahead = due - time.perf_counter()
+                if ahead > 0:
+                    time.sleep(ahead)
                 pubs[msg.topic].publish(msg.data)
                 published += 1
             if not loop:
