@@ -347,6 +347,12 @@ def test_the_ros_benchmark_pairs_every_case_with_its_own_ping_pong(monkeypatch):
         assert r["ratio_to_pingpong"] == pytest.approx(r["steps_per_s"] / r["pingpong_round_trips_per_s"])
     assert set(loops["handcoded_composed"]["peak_rss_mb"]) == {"container"}
     assert set(loops["handcoded"]["peak_rss_mb"]) == {"hexapod_sim", "feature_detector", "learner"}
+    # CPU per step of every process: each node works at every step, and no process can use
+    # more than the two cores' worth of its wall time
+    cpu = loops["handcoded"]["cpu_us_per_step"]
+    assert set(cpu) == {"hexapod_sim", "feature_detector", "learner", "watcher", "wall"}
+    assert all(0 < cpu[k] <= 2 * cpu["wall"] * 1.1 for k in cpu if k != "wall")
+    assert set(loops["handcoded_composed"]["cpu_us_per_step"]) == {"container", "watcher", "wall"}
     md = bench.markdown({"machine": bench.machine(), "inprocess": {}, "steps": 1, "repeats": 1, "pv_over_qlearning": 0.0,
                          "pv_phases_us": {}, "memory_values": {}, **out})
     assert "| handcoded_composed | lean |" in md

@@ -62,10 +62,52 @@ def peak_rss_mb(pid: int) -> float:
     return float("nan")
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time a process has used so far (/proc/<pid>/stat), in seconds."""
+    fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class CpuPerStep:
+    """A watcher hook: the CPU each process of the graph (and the watcher itself) spends per
+    step between step ``start`` and :meth:`stop`, in microseconds; shows which process is the
+    bottleneck and whether the loop is CPU bound (their sum against cores x wall time)."""
+
+    def __init__(self, start: int) -> None:
+        self.start = start
+        self.first: "tuple[int, float, dict[str, float]] | None" = None
+
+    def _sample(self, graph: Any) -> dict[str, float]:
+        cpu = {p.name: cpu_seconds(p.proc.pid) for p in graph.processes if p.alive}
+        return {**cpu, "watcher": time.process_time()}
+
+    def attach(self, node: Any) -> None:
+        """Nothing to create."""
+
+    def on_diagnostics(self, msg: Any) -> None:
+        """Not needed."""
+
+    def tick(self, graph: Any) -> None:
+        """Take the first sample once step ``start`` is in."""
+        if self.first is None and graph.log.last_step >= self.start:
+            self.first = (graph.log.last_step, time.perf_counter(), self._sample(graph))
+
+    def stop(self, graph: Any) -> dict[str, float]:
+        """CPU us per step of each process since the first sample, plus "wall" (us per step)."""
+        if self.first is None:
+            raise RuntimeError(f"step {self.start} never came in")
+        step, wall, before = self.first
+        steps = max(1, graph.log.last_step - step)
+        after = self._sample(graph)
+        out = {k: round((after[k] - before[k]) / steps * 1e6) for k in after if k in before}
+        return {**out, "wall": round((time.perf_counter() - wall) / steps * 1e6)}
+
+
 def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir: Path, record: bool = False,
                    warmup: int = 200, robot: str = "hexapod_sim", composed: bool = False) -> dict[str, Any]:
     """Lockstep loop through the three node processes (and the recorder if ``record``):
-    steps/s, per-step latency and the peak RSS of every node process.
+    steps/s, per-step latency, the peak RSS of every node process and the CPU per step of
+    every process (:class:`CpuPerStep`).
 
     A watcher in this process records when each step's odometry arrives; the
     per-step latency is the interval between consecutive steps (one full
@@ -77,8 +119,10 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
                          domain_id=domain_id,
                          record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0,
                          composed=composed)
-    with GraphRun(config) as graph:
+    cpu = CpuPerStep(warmup)
+    with GraphRun(config, hook=cpu) as graph:
         graph.follow()
+        cpu_us = cpu.stop(graph)
         rss = {p.name: round(peak_rss_mb(p.proc.pid), 1) for p in graph.processes if p.alive}
     arrivals = graph.arrivals
     times = np.array([arrivals[k] for k in range(warmup, steps + warmup + 1) if k in arrivals])
@@ -86,7 +130,7 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
         raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
     gaps = np.diff(times)
     return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
-            "peak_rss_mb": rss, "recording": record, "robot": robot,
+            "peak_rss_mb": rss, "cpu_us_per_step": cpu_us, "recording": record, "robot": robot,
             "composed": composed}
 
 
@@ -228,12 +272,13 @@ def markdown(r: dict[str, Any]) -> str:
                   ]
         lines += markdown_table(
             ("case", "executor", "steps/s", "p50 ms", "p99 ms", "ping-pong before", "/ ping-pong",
-             "peak RSS per process (MiB)"),
+             "peak RSS per process (MiB)", "CPU us per step (wall: us per step)"),
             [(case, v.get("executor", "rclpy"), f"{v['steps_per_s']:,.0f}", f"{v['p50_ms']:.2f}", f"{v['p99_ms']:.2f}",
               f"{v.get('pingpong_round_trips_per_s', pp['round_trips_per_s']):,.0f}",
               f"{v.get('ratio_to_pingpong', v['steps_per_s'] / pp['round_trips_per_s']):.2f}",
-              ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()))
-             for case, v in r["ros_loop"].items()], "llrrrrrl")
+              ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()),
+              ", ".join(f"{k} {x:,}" for k, x in v.get("cpu_us_per_step", {}).items()))
+             for case, v in r["ros_loop"].items()], "llrrrrrll")
     return "\n".join(lines) + "\n"
 
 
@@ -284,6 +329,7 @@ def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
         print(f"  {case:22s} {r['steps_per_s']:7,.0f} steps/s, p50 {r['p50_ms']:.2f} ms, p99 {r['p99_ms']:.2f} ms; "
               f"ping-pong before it {pp:,.0f}/s: ratio {r['ratio_to_pingpong']:.2f}; peak RSS "
               + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
+        print("    CPU us per step: " + ", ".join(f"{k} {v:,}" for k, v in r["cpu_us_per_step"].items()))
     rates = [p["round_trips_per_s"] for p in pingpongs]
     median = {key: float(np.median([p[key] for p in pingpongs])) for key in pingpongs[0]}
     lean = bench_pingpong(steps, {**env, EXECUTOR_ENV: "lean"}, log_dir)
