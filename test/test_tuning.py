@@ -53,3 +53,26 @@ def test_tune_refuses_bad_input(tmp_path, capsys) -> None:
     assert "broken.json is not JSON" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["tune", "--trials", "0"])
+
+
+def test_tune_resumes_an_interrupted_search_without_running_its_trials_again(tmp_path, capsys) -> None:
+    """--resume: the recorded trials keep their recorded scores (a marker score no run could
+    give proves they were not re-run), the missing ones run; other seeds are refused."""
+    out = tmp_path / "tuning.json"
+    assert main(["tune", "--learners", "pr", "--trials", "2", "--steps", "1000", "--json", str(out), "--quiet"]) == 0
+    report = json.loads(out.read_text())
+    recorded = report["pr"]["tried"]
+    recorded[1]["online_final_mean"] = 999.0
+    report["pr"] = {"tried": recorded, "complete": False, "seeds": [100, 101], "steps": 1000}
+    out.write_text(json.dumps(report))
+    assert main(["tune", "--learners", "pr", "--trials", "3", "--steps", "1000", "--json", str(out), "--quiet",
+                 "--resume"]) == 0
+    resumed = json.loads(out.read_text())["pr"]
+    assert resumed["complete"] and resumed["resumed_after"] == 2 and len(resumed["tried"]) == 3
+    assert resumed["tried"][:2] == recorded and resumed["chosen"] == recorded[1]["params"]
+    assert len(resumed["tried"][2]["finals"]) == 2 and resumed["tried"][2]["online_final_mean"] < 50
+    assert "resuming after 2 recorded trials" in capsys.readouterr().out
+    report["pr"]["complete"] = False
+    out.write_text(json.dumps(report))
+    assert main(["tune", "--learners", "pr", "--trials", "3", "--steps", "2000", "--json", str(out), "--resume"]) == 2
+    assert "not [100, 101] with 2000" in capsys.readouterr().err

@@ -100,21 +100,36 @@ def objective_runs(learner: str, params: dict[str, Any], seeds: list[int], steps
 
 def tune_learner(learner: str, trials: int, seeds: list[int], steps: int, sampler_seed: int = 0,
                  progress: bool = True,
-                 on_trial: Callable[[list[dict[str, Any]]], None] | None = None) -> dict[str, Any]:
+                 on_trial: Callable[[list[dict[str, Any]]], None] | None = None,
+                 done: "list[dict[str, Any]] | None" = None) -> dict[str, Any]:
     """Run the search for one learner; the report of every trial and the best parameters.
-    ``on_trial(tried)`` is called after each trial (to save a long search as it goes)."""
+    ``on_trial(tried)`` is called after each trial (to save a long search as it goes).
+    ``done``: the trials of an interrupted search (its ``tried``), told to the sampler with
+    their recorded scores instead of being run again; the search goes on from there (the
+    trials after them are drawn from the same history, not the same random stream, so a
+    resumed search need not repeat what an uninterrupted one would have drawn)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=min(8, trials))
     study = optuna.create_study(direction="maximize", sampler=sampler)
-    if BASELINES[learner]:
+    done = list(done or [])[:trials]
+    for record in done:
+        study.enqueue_trial(record["params"])
+    if BASELINES[learner] and not done:
         study.enqueue_trial(BASELINES[learner])
-    tried = []
+    tried: list[dict[str, Any]] = []
     started = time.perf_counter()
 
     def objective(trial: Any) -> float:
         params = suggest(trial, learner)
+        if trial.number < len(done):  # recorded before the interruption: its score as it was
+            record = done[trial.number]
+            if params != record["params"]:
+                raise ValueError(f"the recorded trial {trial.number} of {learner} is outside today's search "
+                                 f"space: {record['params']}")
+            tried.append(record)
+            return float(record["online_final_mean"])
         finals = objective_runs(learner, params, seeds, steps)
         score = float(np.mean(finals))
         tried.append({"trial": trial.number, "params": params, "finals": [round(f, 3) for f in finals],
@@ -129,7 +144,7 @@ def tune_learner(learner: str, trials: int, seeds: list[int], steps: int, sample
     best = max(tried, key=lambda t: t["online_final_mean"])
     return {"tried": tried, "chosen": best["params"], "best_online_final_mean": best["online_final_mean"],
             "seeds": seeds, "steps": steps, "n_irrelevant": 0, "trials": trials,
-            "seconds": round(time.perf_counter() - started, 1)}
+            "seconds": round(time.perf_counter() - started, 1), **({"resumed_after": len(done)} if done else {})}
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -157,8 +172,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
         out.write_text(json.dumps(report, indent=1) + "\n")
 
     for learner in learners:
+        earlier = report.get(learner) or {}
+        if not isinstance(earlier, dict):
+            raise ValueError(f"{out}: the entry of {learner} is not a tuning report (a JSON object)")
+        done = None
+        if args.resume and earlier and not earlier.get("complete"):
+            if earlier.get("seeds") != seeds or earlier.get("steps") != args.steps:
+                raise ValueError(f"{out}: the interrupted search of {learner} ran on seeds {earlier.get('seeds')} "
+                                 f"with {earlier.get('steps')} steps, not {seeds} with {args.steps}")
+            done = earlier.get("tried") or []
+            print(f"[tune {learner}] resuming after {len(done)} recorded trials")
         report[learner] = tune_learner(learner, args.trials, seeds, args.steps, progress=not args.quiet,
-                                       on_trial=lambda tried, name=learner: save_partial(name, tried))
+                                       on_trial=lambda tried, name=learner: save_partial(name, tried), done=done)
         report[learner]["complete"] = True
         out.write_text(json.dumps(report, indent=1) + "\n")  # after every trial and learner: nothing lost
         print(f"{learner}: best {report[learner]['best_online_final_mean']:.2f} with {report[learner]['chosen']}")
@@ -177,5 +202,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--steps", type=int_at_least(1000, "an integer >= 1000"), default=20000,
                    help="steps per run (default 20000)")
     p.add_argument("--json", default="docs/results/compare/tuning.json", help="report, updated per learner")
+    p.add_argument("--resume", action="store_true",
+                   help="go on with a learner's interrupted search in --json (same seeds and steps) instead of "
+                        "starting it again")
     p.add_argument("--quiet", action="store_true", help="no line per trial")
     p.set_defaults(func=cmd_tune)
