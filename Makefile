@@ -6,7 +6,7 @@ STAMP := $(VENV)/.pv_gait-installed
 # rclpy needs a writable log directory; keep it inside the checkout.
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
 
-.PHONY: demo test test-fast layout experiment bench compare mutate clean
+.PHONY: demo test test-fast layout experiment bench compare tune mutate clean
 
 $(STAMP): setup.py setup.cfg package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,10 +35,18 @@ bench: $(STAMP)
 	$(BIN)/pv-gait bench --json bench/results.json --markdown docs/benchmarks.md
 
 # PV against SB3 DQN/PPO and XCS: installs the optional peers extra (torch CPU build) first.
-# COMPARE_ARGS="--seeds 2 --steps 2000" for a quick look; the defaults give docs/compare.md.
+# The fair comparison (issue protocol): every learner with the settings its own `pv-gait tune`
+# search chose on seeds 100-101 (docs/results/compare/tuning.json; `make tune` redoes it), on the
+# reported seeds 0-19 for 50,000 steps. COMPARE_ARGS="--seeds 2 --steps 2000" for a quick look.
+COMPARE_ARGS ?= --seeds 20 --steps 50000 --tuning docs/results/compare/tuning.json --tuned-only
 compare: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
 	$(BIN)/pv-gait compare $(COMPARE_ARGS)
+
+# The same Optuna search (20 trials, seeds 100-101, 20,000 steps) for pr, DQN, PPO and XCS.
+tune: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
+	$(BIN)/pv-gait tune --json docs/results/compare/tuning.json
 
 # Mutation testing of the ROS-free core (setup.cfg [mutmut]) against the fast tests, from scratch:
 # well over an hour on 2 cores (`.venv/bin/mutmut run` alone resumes a cut run). Writes

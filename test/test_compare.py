@@ -70,6 +70,21 @@ def test_compare_runs_the_settings_of_a_tuning_report(tmp_path):
     assert rows[("pr", "tuned")]["curve_mean"] != rows[("pr", "paper")]["curve_mean"]
 
 
+@pytest.mark.skipif(MISSING is not None, reason=f"peer adapters not tested: {MISSING}")
+def test_compare_tuned_only_runs_a_tuned_peer_without_its_library_defaults(tmp_path):
+    tuning = tmp_path / "tuning.json"
+    tuning.write_text(json.dumps({"xcs": {"chosen": {"p_explore": 0.1}, "tried": [], "seeds": [100]}}))
+    out = tmp_path / "c.json"
+    args = ["compare", "--seeds", "1", "--steps", "1000", "--k", "0", "--peers", "xcs", "--own", "", "--tuning",
+            str(tuning), "--jobs", "1", "--quiet", "--json", str(out), "--markdown", str(tmp_path / "c.md"),
+            "--plots", str(tmp_path / "plots")]
+    assert main(args + ["--tuned-only"]) == 0
+    assert [(r["learner"], r["setting"]) for r in json.loads(out.read_text())["rows"]] == [("xcs", "tuned")]
+    assert main(args) == 0
+    assert sorted((r["learner"], r["setting"]) for r in json.loads(out.read_text())["rows"]) == [
+        ("xcs", "default"), ("xcs", "tuned")]
+
+
 def test_compare_refuses_unknown_learners_and_bad_reports(tmp_path, capsys):
     assert main(["compare", "--own", "sarsa", "--peers", ""]) == 2
     (tmp_path / "bad.json").write_text("[]")

@@ -248,9 +248,10 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
 
 def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_seeds: int, workers: int,
                 out_json: Path, out_md: Path, plots: Path, progress: bool = True, own: "list[str] | None" = None,
-                tuning_report: "dict[str, Any] | None" = None) -> dict[str, Any]:
+                tuning_report: "dict[str, Any] | None" = None, peer_defaults: bool = True) -> dict[str, Any]:
     """Tune the peers (or take ``tuning_report``, a ``pv-gait tune`` report), run every learner, write
-    the JSON, the markdown and one PNG per K."""
+    the JSON, the markdown and one PNG per K. ``peer_defaults=False``: a tuned peer runs with its
+    tuned settings only, not also with its library's defaults."""
     started = time.perf_counter()
     own = list(OWN) if own is None else own
     if tuning_report is not None:
@@ -264,6 +265,8 @@ def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_se
         settings = {"default": {}, **({"tuned": tuning[p]["chosen"]} if p in tuning else {})}
         if settings.get("tuned") == {}:
             settings.pop("tuned")  # the defaults won the tuning
+        elif "tuned" in settings and not peer_defaults:
+            settings.pop("default")
         jobs += [Job(p, name, tuple(sorted(params.items())), s, k, steps)
                  for k in ks for name, params in settings.items() for s in range(seeds)]
     rows = summarise(_pool_map(jobs, workers, progress))
@@ -320,7 +323,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ValueError(f"--steps must be at least {CROSSING_WINDOW}")
     report = run_compare(args.seeds, args.steps, ks, peers, args.tune_seeds, args.jobs, Path(args.json),
                          Path(args.markdown), Path(args.plots), progress=not args.quiet, own=own,
-                         tuning_report=tuning_report)
+                         tuning_report=tuning_report, peer_defaults=not args.tuned_only)
     print(Path(args.markdown).read_text())
     print(f"wrote {args.json}, {args.markdown}, {args.plots}/compare_k*.png in {report['wall_clock_seconds']} s")
     return 0
@@ -340,6 +343,9 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--own", default=",".join(OWN), help=f"the project's learners to run (default {','.join(OWN)})")
     p.add_argument("--tuning", help="a pv-gait tune report: its chosen settings run as 'tuned' "
                                     "(instead of the candidates)")
+    p.add_argument("--tuned-only", action="store_true",
+                   help="a tuned peer runs only with its tuned settings, not also with its library's defaults "
+                        "(halves the cost of a long comparison)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
     p.add_argument("--json", default="docs/compare.json", help="JSON report (default docs/compare.json)")
     p.add_argument("--markdown", default="docs/compare.md", help="markdown report (default docs/compare.md)")
