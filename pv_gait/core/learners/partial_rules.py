@@ -11,16 +11,17 @@ Names, explained once (docs/algorithm.md, section "Partial rules"):
 
 - q[w]    estimate of the discounted return of the actions w agrees with.
 - e[w]    running mean of |q[w] - target|: how wrong w's prediction is.
-- e_bar   the empty rule's e: the learner's average error.
-- i[w]    confidence index (evidence): +1 when a target falls inside w's
-          interval, down in proportion to how far outside it falls.
-- c[w]    confidence beta * i / eta, in [0, beta].
-- eps[w]  c e + (1 - c) e_bar: an unconfident rule counts as average.
-- rho     relevance 1 / (1 + eps); the *winner* for an action is the most
-          relevant active rule that claims it.
+- i[w]    confidence index (evidence): +1 when a target falls inside
+          [q - 2e, q + 2e], -1 when outside (with ``proportional``: down by
+          how many interval half-widths it misses by).
+- c[w]    confidence beta * smoothstep(i / eta), in [0, beta] (pv's sigmoid-like table).
 - m[w]    learning rate max(alpha, 1 - c): the seed paper's 1 - c, floored at alpha.
+- relevance c / (1 + e) (the seed paper's rho times c); the *winner* for an
+          action is the most relevant competing rule that claims it.
+- support[w] the features present at every update of w; w competes only in
+          situations that hold all of them (``tested_situations``).
 - gamma   discount.  beta  top confidence.  eta  evidence for full confidence.
-- theta   generation threshold in units of e_bar (winner error > theta e_bar).
+- delta   winner error |q - target| above which rules are generated.
 - tau     rules generated per wrong prediction.   mu  maximum number of rules.
 
 Actions are integers whose bit j is leg j's order (1: step). Nothing here
@@ -485,10 +486,9 @@ class PartialRuleLearner:
         inside = miss <= 2.0 * e
         drop = np.floor(np.minimum(miss / np.maximum(2.0 * e, 1e-300), cfg.eta)) if cfg.proportional else 1.0
         i = np.where(inside, np.minimum(i + 1.0, cfg.eta), np.maximum(i - drop, 0.0))
-        self._tested_in(rules, features)
+        self._tested_in(rules, features)  # bumps _version: the cache is stale from here on
         self.q[rules], self.e[rules], self.i[rules] = q, e, i
         self.uses[rules] += 1.0
-        self._version += 1
         self.seen_step[rules] |= a
         self.seen_descend[rules] |= ~a & self._all_legs
 
