@@ -211,6 +211,28 @@ def _memory_text(memory: dict[str, int]) -> str:
     return text
 
 
+def _search_markdown(searched: dict[str, dict[str, Any]]) -> list[str]:
+    """The settings section of a comparison run from a ``pv-gait tune`` report."""
+    from pv_gait.tools.tuning import RANGE_NOTES
+
+    first = next(iter(searched.values()))
+    lines = ["## Settings", "",
+             f"`tuned` = the best configuration of each learner's `pv-gait tune` search: Optuna TPE, the same "
+             f"budget for every learner ({first['trials']} configurations, each run on seeds {first['seeds']} for "
+             f"{first['steps']:,} steps at K = 0, scored by the online final average), disjoint from the reported "
+             f"seeds; trial 0 of each search is a hand-written baseline. `paper` = PV and Q-learning with the "
+             f"paper's parameters (config/paper.yaml) and pr with its PRConfig defaults (chosen by ablations on "
+             f"seeds 100-119, docs/algorithm.md). The search report: docs/results/compare/tuning.json.", ""]
+    lines += markdown_table(
+        ("learner", "configurations", "trial 0 (baseline)", "best", "chosen"),
+        [(name, f"{len(t['tried'])}" + ("" if t.get("complete", True) else " (incomplete)"),
+          f"{t['tried'][0]['online_final_mean']:.2f}", f"{t['best_online_final_mean']:.2f}",
+          f"`{json.dumps(t['chosen'])}`") for name, t in searched.items()], "lrrrl")
+    lines += ["", "Search spaces:", ""]
+    lines += [f"- **{name}**: {RANGE_NOTES[name]}" for name in searched if name in RANGE_NOTES]
+    return lines + [""]
+
+
 def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
     """docs/compare.md; ``plots`` is the PNG directory relative to the markdown file."""
     lines = ["# Partial views against the learners people would pick instead", "",
@@ -225,12 +247,16 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
     for k in report["ks"]:
         lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
-            ("learner", "setting", "online final", "greedy", "steps to 90%", "seconds", "memory"),
+            ("learner", "setting", "online final", "greedy", "steps to 90%", "seconds", "us / step", "memory"),
             [(r["learner"], r["setting"], f"{r['online_final_mean']:.2f} +- {r['online_final_ci95']:.2f}",
               f"{r['greedy_mean']:.2f} +- {r['greedy_ci95']:.2f}", r["steps_to_90pct"], f"{r['seconds_median']:.1f}",
-              _memory_text(r["memory"])) for r in report["rows"] if r["n_irrelevant"] == k], "llrrrrr")
+              f"{r['seconds_median'] / r['steps'] * 1e6:,.0f}",
+              _memory_text(r["memory"])) for r in report["rows"] if r["n_irrelevant"] == k], "llrrrrrr")
         lines.append("")
-    if report.get("tuning"):
+    searched = {name: t for name, t in (report.get("tuning") or {}).items() if "trials" in t}
+    if searched:
+        lines += _search_markdown(searched)
+    elif report.get("tuning"):
         lines += ["## Settings", "", "`default` = the library's defaults (XCS: ternary conditions, integer actions, "
                   "constant predictions, the library's p_explore 0.9). `tuned` = the best of the candidates below by "
                   f"online final reward on seeds {report['tuning'][next(iter(report['tuning']))]['seeds']} "

@@ -6,7 +6,7 @@ the tuning seeds 100.. (disjoint from the reported seeds 0..19) for
 reward over the last 10% of the run, averaged over the tuning seeds (the
 paper's metric, exploration included). The first trial of every learner is a
 configuration a user would write by hand (``BASELINES``), so the search can
-only improve on it. The ranges are argued in docs/compare.md.
+only improve on it. ``RANGE_NOTES`` gives the reasons for the ranges.
 """
 
 from __future__ import annotations
@@ -37,6 +37,25 @@ BASELINES: dict[str, dict[str, Any]] = {
     "xcs": {"p_explore": 0.1, "gamma": 0.9, "e0": 5.0, "beta": 0.1, "pop_size": 2000},
     # PRConfig's defaults (docs/algorithm.md, "Choices made on the tuning seeds").
     "pr": {"eta": 10, "delta": 30.0, "tau": 1, "mu": 2380, "protect": 1000, "horizon": 5000.0},
+}
+
+
+#: Why each search space is what it is (printed under the comparison's settings, docs/compare.md).
+RANGE_NOTES: dict[str, str] = {
+    "dqn": "learning rate 1e-4..3e-3 (log) around Adam's usual 1e-3; gamma 0.9-0.99 (the paper's 0.9 and the "
+           "libraries' 0.99); a gradient step every 1 or 4 environment steps; target updates every 250-2,000 "
+           "steps; epsilon decayed over 5-40% of the run to 0.005-0.1; two hidden layers of 64-256 (the issue's "
+           "256 included); learning starts at 500-2,000; batches of 32-128. The issue's configuration is trial 0.",
+    "ppo": "learning rate 1e-4..3e-3 (log); gamma 0.9-0.99; rollouts of 128-2,048 steps (SB3's default 2,048 "
+           "included; the gait's cycle is 4 steps, its episodes 200); minibatches 32-128; 4 or 10 epochs; GAE "
+           "lambda 0.8-0.99; entropy bonus 1e-4..0.05 (log; 64 actions need some); clip 0.1-0.3; hidden width "
+           "64-256.",
+    "xcs": "exploration probability 0.02-0.5 (log; the library's 0.9 explores too much online); gamma 0.9 or "
+           "0.95; error threshold e0 0.5-20 (log; rewards here are tens, not XCS's usual 1,000); learning rate "
+           "beta 0.05-0.3; population 500-4,000 classifiers.",
+    "pr": "eta 3-20 and delta 2-40 (log) around the defaults found by the ablations (docs/algorithm.md); tau "
+          "1-5 (the seed paper's 3 included); mu 1,500-2,380 (ten values per rule: at most pv's 23,808); "
+          "protection 250-2,000 steps; usefulness horizon 1,000-20,000 steps.",
 }
 
 
