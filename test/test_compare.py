@@ -56,12 +56,14 @@ def test_run_peer_rejects_unknown_names():
 
 
 def test_compare_runs_the_settings_of_a_tuning_report(tmp_path):
+    from pv_gait.tools.tuning import RANGE_NOTES
+
     tuning = tmp_path / "tuning.json"
     tried = [{"trial": 0, "params": {"delta": 30.0}, "online_final_mean": 1.5},
              {"trial": 1, "params": {"delta": 5.0, "tau": 2}, "online_final_mean": 2.5}]
     tuning.write_text(json.dumps({"pr": {"chosen": {"delta": 5.0, "tau": 2}, "tried": tried, "seeds": [100],
                                          "trials": 2, "steps": 1000, "best_online_final_mean": 2.5,
-                                         "complete": True},
+                                         "complete": True, "ranges": RANGE_NOTES["pr"]},
                                   "ppo": {"tried": [], "complete": False}}))
     out = tmp_path / "c.json"
     args = ["compare", "--seeds", "2", "--steps", "1000", "--k", "0", "--peers", "", "--own", "pr", "--tuning",
@@ -73,7 +75,6 @@ def test_compare_runs_the_settings_of_a_tuning_report(tmp_path):
     assert rows[("pr", "tuned")]["params"] == {"delta": 5.0, "tau": 2} and rows[("pr", "paper")]["params"] == {}
     assert rows[("pr", "tuned")]["curve_mean"] != rows[("pr", "paper")]["curve_mean"]
     md = (tmp_path / "c.md").read_text()  # the search's settings, its ranges' reasons, the cost per step
-    from pv_gait.tools.tuning import RANGE_NOTES
     assert '| pr | 2 | 1.50 | 2.50 | `{"delta": 5.0, "tau": 2}` |' in md and RANGE_NOTES["pr"] in md
     assert "us / step" in md and "ppo" not in md.split("## Settings")[1]
 

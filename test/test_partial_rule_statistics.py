@@ -14,7 +14,9 @@ SEEN, NOTHING_KNOWN = np.array([True, False]), np.array([False, True])  # next: 
 def learner_with_rule(**config: object) -> tuple[PartialRuleLearner, int]:
     """A learner whose rule (f0, leg 0 steps) was made and updated once with a target equal to its
     prediction, 0: e becomes 0 and the target lies on the interval's edge, |0 - 0| <= 2 * 0."""
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, **config))  # type: ignore[arg-type]
+    # eta 10 unless told (the worked numbers below step the index from 9)
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
+                                 PRConfig(**{"tau": 0, "eta": 10, **config}))  # type: ignore[arg-type]
     learner.learn(SEEN, 1, 0.0, NOTHING_KNOWN)
     slot = learner._keys[learner._key(SEEN, 1, 1)]
     assert (learner.q[slot], learner.e[slot]) == (0.0, 0.0)

@@ -243,6 +243,27 @@ def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     assert learner.rules_removed == 5 and learner.rule(4) == ((2,), descend)
 
 
+@pytest.mark.parametrize("credit", [False, True])
+def test_credit_deciders_counts_the_winner_of_an_avoided_action_as_a_use(credit: bool) -> None:
+    """A rule that predicts a bad command decides that command's value in its situation although
+    the command is no longer executed: with credit_deciders its usefulness is refreshed there
+    (it is not evicted for never winning the executed action); without, only the executed
+    action's winner counts."""
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, credit_deciders=credit))
+    here, there = np.array([True, False]), np.array([False, True])
+    for _ in range(3):
+        learner.learn(here, 1, -50.0, there)  # stepping here is vetoed
+    bad = learner._keys[learner._key(here, 1, 1)]
+    assert learner.last_win[bad] == 3 and learner.confidence(np.array([bad]))[0] > 0
+    wins = learner.wins[bad]
+    learner.learn(here, 0, 1.0, there)  # descending is executed: the bad rule still decides "step"
+    assert learner.winner(here, 1) == bad
+    if credit:
+        assert learner.last_win[bad] == 4 and learner.wins[bad] > wins
+    else:
+        assert learner.last_win[bad] == 3 and learner.wins[bad] == wins
+
+
 def test_same_seed_same_run() -> None:
     a = run("pr", 7, 800).rewards
     b = run("pr", 7, 800).rewards

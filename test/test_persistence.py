@@ -253,7 +253,7 @@ DAMAGES = [
     ("pv", _meta(config=None), "PVConfig parameters missing"),
     ("pv", _meta(rng={"bit_generator": "MT19937"}), "unsupported bit generator 'MT19937'"),
     ("pr", _drop("wins"), "array 'wins' missing"),
-    ("pr", _reshape("q"), r"array 'q' has shape \(2379,\), expected \(2380,\)"),
+    ("pr", _reshape("q"), rf"array 'q' has shape \({PRConfig().mu - 1},\), expected \({PRConfig().mu},\)"),
     ("pr", lambda a, m: [a.__setitem__(k, np.concatenate([a[k][:1], a[k][2:3], a[k][2:]]))
                          for k in ("view", "support", "care", "val")], "duplicate rules"),
     ("pr", _set("support", (0, 3), True), "the empty rule has a support"),

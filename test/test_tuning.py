@@ -39,6 +39,7 @@ def test_tune_runs_the_search_and_saves_every_trial(tmp_path, capsys) -> None:
     assert report["tried"][0]["params"] == BASELINES["pr"]
     assert all(len(t["finals"]) == 2 and -50 <= t["online_final_mean"] <= 50 for t in report["tried"])
     assert report["best_online_final_mean"] == max(t["online_final_mean"] for t in report["tried"])
+    assert report["ranges"].startswith("eta 3-20")  # the reasons for the search space travel with the report
     assert "pr: best" in capsys.readouterr().out
 
 

@@ -213,8 +213,6 @@ def _memory_text(memory: dict[str, int]) -> str:
 
 def _search_markdown(searched: dict[str, dict[str, Any]]) -> list[str]:
     """The settings section of a comparison run from a ``pv-gait tune`` report."""
-    from pv_gait.tools.tuning import RANGE_NOTES
-
     first = next(iter(searched.values()))
     lines = ["## Settings", "",
              f"`tuned` = the best configuration of each learner's `pv-gait tune` search: Optuna TPE, the same "
@@ -229,7 +227,7 @@ def _search_markdown(searched: dict[str, dict[str, Any]]) -> list[str]:
           f"{t['tried'][0]['online_final_mean']:.2f}", f"{t['best_online_final_mean']:.2f}",
           f"`{json.dumps(t['chosen'])}`") for name, t in searched.items()], "lrrrl")
     lines += ["", "Search spaces:", ""]
-    lines += [f"- **{name}**: {RANGE_NOTES[name]}" for name in searched if name in RANGE_NOTES]
+    lines += [f"- **{name}**: {t['ranges']}" for name, t in searched.items() if t.get("ranges")]
     return lines + [""]
 
 

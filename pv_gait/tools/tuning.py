@@ -35,12 +35,13 @@ BASELINES: dict[str, dict[str, Any]] = {
     "ppo": {"learning_rate": 3e-4, "gamma": 0.9, "n_steps": 512, "batch_size": 64, "n_epochs": 10,
             "gae_lambda": 0.95, "ent_coef": 0.01, "clip_range": 0.2, "net_width": 64},
     "xcs": {"p_explore": 0.1, "gamma": 0.9, "e0": 5.0, "beta": 0.1, "pop_size": 2000},
-    # PRConfig's defaults (docs/algorithm.md, "Choices made on the tuning seeds").
+    # PRConfig's defaults before the search (docs/algorithm.md, "Choices made on the tuning seeds"):
+    # the search that docs/results/compare/tuning.json records started here; today's defaults are its best.
     "pr": {"eta": 10, "delta": 30.0, "tau": 1, "mu": 2380, "protect": 1000, "horizon": 5000.0},
 }
 
 
-#: Why each search space is what it is (printed under the comparison's settings, docs/compare.md).
+#: Why each search space is what it is (in the report, so docs/compare.md shows it under the settings).
 RANGE_NOTES: dict[str, str] = {
     "dqn": "learning rate 1e-4..3e-3 (log) around Adam's usual 1e-3; gamma 0.9-0.99 (the paper's 0.9 and the "
            "libraries' 0.99); a gradient step every 1 or 4 environment steps; target updates every 250-2,000 "
@@ -163,7 +164,8 @@ def tune_learner(learner: str, trials: int, seeds: list[int], steps: int, sample
     best = max(tried, key=lambda t: t["online_final_mean"])
     return {"tried": tried, "chosen": best["params"], "best_online_final_mean": best["online_final_mean"],
             "seeds": seeds, "steps": steps, "n_irrelevant": 0, "trials": trials,
-            "seconds": round(time.perf_counter() - started, 1), **({"resumed_after": len(done)} if done else {})}
+            "seconds": round(time.perf_counter() - started, 1), "ranges": RANGE_NOTES.get(learner, ""),
+            **({"resumed_after": len(done)} if done else {})}
 
 
 def cmd_tune(args: argparse.Namespace) -> int:

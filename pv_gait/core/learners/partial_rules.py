@@ -49,18 +49,22 @@ class PRConfig:
     """Discount factor of the return that q estimates (the paper's)."""
     beta: float = 0.99
     """Top confidence."""
-    eta: int = 10
-    """Confidence index at which the confidence reaches beta (the seed paper's)."""
-    delta: float = 30.0
-    """Winner prediction error |q_w - target| above which rules are generated (the seed paper's 10
-    generated a rule at most steps and evicted them untested: docs/algorithm.md)."""
-    tau: int = 1
-    """Maximum number of rules generated per wrong prediction (the seed paper's 3: see delta)."""
-    mu: int = 2380
-    """Maximum number of rules (2,380 keeps the ten values per rule within pv's 23,808)."""
-    protect: int = 1000
+    eta: int = 14
+    """Confidence index at which the confidence reaches beta (the seed paper's 10; 14 from the search)."""
+    delta: float = 2.308851183550489
+    """Winner prediction error |q_w - target| above which rules are generated. The value is the
+    `pv-gait tune` search's (docs/results/compare/tuning.json): with the small mu below, a rule is
+    generated at most steps and the pool turns over every few hundred steps, which forgets the
+    confident early estimates that otherwise lock the learner out of the tripod (docs/algorithm.md,
+    "The searched defaults")."""
+    tau: int = 2
+    """Maximum number of rules generated per wrong prediction (the seed paper's 3; 2 from the search)."""
+    mu: int = 1500
+    """Maximum number of rules (ten values each: 15,000 values, within pv's 23,808; the search's
+    1,500 walks more seeds than 2,380: eviction is what makes it forget)."""
+    protect: int = 250
     """Steps a generated rule is safe from eviction (time to gather evidence)."""
-    horizon: float = 5000.0
+    horizon: float = 1000.0
     """Time constant (steps) of the decay of a rule's usefulness (its recent wins)."""
     leg_rules: bool = False
     """Also start with the empty-view rules that command a single leg (partial commands)."""
@@ -74,6 +78,10 @@ class PRConfig:
     (the seed paper's future work: confidence moved in proportion to the error)."""
     alpha: float = 0.0
     """Floor of the learning rate 1 - c (the sequel's rate separate from confidence; 0: none)."""
+    credit_deciders: bool = False
+    """A rule's usefulness counts the steps it decided the value of some action of the situation
+    (it was the winner of at least one action), not only those it won the executed action: a rule
+    that keeps the learner away from a vetoed command is then kept, not evicted for never winning."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -457,8 +465,14 @@ class PartialRuleLearner:
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
         self.steps += 1
-        self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / cfg.horizon) + 1.0
-        self.last_win[w] = self.steps
+        if cfg.credit_deciders:  # every winner of an action of this situation (w among them)
+            ranked, (care, val) = self._situation(features)
+            won = ranked[self._undominated(care, val)]
+            self.wins[won] = self.wins[won] * np.exp(-(self.steps - self.last_win[won]) / cfg.horizon) + 1.0
+            self.last_win[won] = self.steps
+        else:
+            self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / cfg.horizon) + 1.0
+            self.last_win[w] = self.steps
 
         # (Rules of the executed command) every active feature gets its rule for command a.
         for f in np.flatnonzero(features).tolist():
