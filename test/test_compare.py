@@ -77,6 +77,13 @@ def test_compare_runs_the_settings_of_a_tuning_report(tmp_path):
     md = (tmp_path / "c.md").read_text()  # the search's settings, its ranges' reasons, the cost per step
     assert '| pr | 2 | 1.50 | 2.50 | `{"delta": 5.0, "tau": 2}` |' in md and RANGE_NOTES["pr"] in md
     assert "us / step" in md and "ppo" not in md.split("## Settings")[1]
+    # a search that chose the defaults: the learner runs once, as `paper`
+    from pv_gait.core.learners.partial_rules import PRConfig
+    report = json.loads(tuning.read_text())
+    report["pr"]["chosen"] = {"delta": PRConfig().delta, "mu": PRConfig().mu}
+    tuning.write_text(json.dumps(report))
+    assert main(args) == 0
+    assert [(r["learner"], r["setting"]) for r in json.loads(out.read_text())["rows"]] == [("pr", "paper")]
 
 
 @pytest.mark.skipif(MISSING is not None, reason=f"peer adapters not tested: {MISSING}")

@@ -9,10 +9,11 @@ training (learning off, 2,000 fresh steps, compare.evaluate): PV 9.62
 (6.70, 1.97, 17.38, 12.44); all-descend scores 0.02, random -41.2, the
 worst command -50.
 
-The partial-rule learner `pr` (issue 13, below its targets), same seeds and length: 7.00
-(6.15, 6.99, 4.81, 10.04); broken: beta 0.5 -6.82, eta 1 -5.21. At this length its generation
-(tau 0: 13.00) and its bootstrapping (gamma 0: 3.51) do not help, so the test cannot catch their
-loss; its greedy policy scores 5.42 (11.97, 1.67, 4.02, 4.01), above all-descend.
+The partial-rule learner `pr` turns its rules over fast and has collapses before it settles
+(issue 13, docs/algorithm.md), so it runs 14,000 steps (PR_STEPS), same seeds, average over the
+last 2,000: 20.16 (21.27, 21.67, 22.13, 15.58); broken: beta 0.5 -18.88, eta 1 -22.32, no
+generation (tau 0) 4.32, no bootstrapping (gamma 0) 4.94. Its greedy policy scores 12.18 (12.45,
+9.96, 12.45, 13.88), far above all-descend.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pv_gait.core.runner import RunResult, run
 
 SEEDS = range(4)
 STEPS = 8000
+PR_STEPS = 14000
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +39,7 @@ def trained() -> Callable[[str, int], RunResult]:
 
     def get(algorithm: str, seed: int) -> RunResult:
         if (algorithm, seed) not in runs:
-            runs[algorithm, seed] = run(algorithm, seed, STEPS)
+            runs[algorithm, seed] = run(algorithm, seed, PR_STEPS if algorithm == "pr" else STEPS)
         return runs[algorithm, seed]
     return get
 
@@ -64,14 +66,14 @@ def test_the_greedy_policy_after_training_walks(trained):
 
 def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_beats_standing_still(trained, final_average):
     if os.environ.get("MUTANT_UNDER_TEST"):
-        # Under `make mutate` (mutmut sets this): 28 s for each pr mutant it would run for; pr's
+        # Under `make mutate` (mutmut sets this): 2-3 minutes for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
     from pv_gait.tools.compare import evaluate_learner
 
-    assert final_average("pr") > 2.0  # measured 7.00; beta 0.5 ends at -6.82, eta 1 at -5.21
+    assert final_average("pr") > 12.0  # measured 20.16; tau 0 ends at 4.32, gamma 0 at 4.94, beta 0.5 at -18.88
     scores = [evaluate_learner(trained("pr", seed).learner, 0, seed) for seed in SEEDS]
-    assert np.mean(scores) > 1.0  # measured 5.42; all-descend 0.02, random -41.2, the worst command -50
+    assert np.mean(scores) > 6.0  # measured 12.18; all-descend 0.02, random -41.2, the worst command -50
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):

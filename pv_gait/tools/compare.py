@@ -112,6 +112,12 @@ def own_configs(learner: str, params: dict[str, Any]) -> dict[str, Any]:
     raise ValueError(f"{learner} takes no tuned parameters here")
 
 
+def _same_as_defaults(learner: str, params: dict[str, Any]) -> bool:
+    """True if ``params`` configure ``learner`` exactly as its defaults do."""
+    configs = own_configs(learner, params)
+    return all(config == type(config)() for config in configs.values())
+
+
 def _pool_map(jobs: list[Job], workers: int, progress: bool) -> list[Outcome]:
     from tqdm import tqdm
 
@@ -283,8 +289,10 @@ def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_se
     else:
         tuning = tune(peers, steps, tune_seeds, workers, progress) if peers and tune_seeds else {}
     jobs = [Job(name, "paper", (), s, k, steps) for k in ks for name in own for s in range(seeds)]
+    # an own learner whose search chose its defaults is not run twice
+    retuned = [name for name in own if name in tuning and not _same_as_defaults(name, tuning[name]["chosen"])]
     jobs += [Job(name, "tuned", tuple(sorted(tuning[name]["chosen"].items())), s, k, steps)
-             for k in ks for name in own if name in tuning for s in range(seeds)]
+             for k in ks for name in retuned for s in range(seeds)]
     for p in peers:
         settings = {"default": {}, **({"tuned": tuning[p]["chosen"]} if p in tuning else {})}
         if settings.get("tuned") == {}:
