@@ -445,6 +445,11 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
     except ValueError as exc:  # bad parameter combinations, refused checkpoints
         print(f"error: {exc}", file=sys.stderr)
         status = 2
+    except Exception:
+        # A signal shuts the context down while a callback runs: its take or publish then fails
+        # (RCLError, "context is invalid"). That is the stop that was asked for, not a crash.
+        if rclpy.ok():
+            raise
     finally:
         for node in reversed(nodes):
             report = getattr(node, "closing_report", None)
