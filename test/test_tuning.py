@@ -73,6 +73,9 @@ def test_tune_resumes_an_interrupted_search_without_running_its_trials_again(tmp
     assert resumed["tried"][:2] == recorded and resumed["chosen"] == recorded[1]["params"]
     assert len(resumed["tried"][2]["finals"]) == 2 and resumed["tried"][2]["online_final_mean"] < 50
     assert "resuming after 2 recorded trials" in capsys.readouterr().out
+    assert main(["tune", "--learners", "pr", "--trials", "3", "--steps", "1000", "--json", str(out), "--quiet",
+                 "--resume"]) == 0  # a complete search is not run again
+    assert json.loads(out.read_text())["pr"] == resumed and "complete in" in capsys.readouterr().out
     report["pr"]["complete"] = False
     out.write_text(json.dumps(report))
     assert main(["tune", "--learners", "pr", "--trials", "3", "--steps", "2000", "--json", str(out), "--resume"]) == 2

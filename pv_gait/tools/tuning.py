@@ -197,7 +197,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if not isinstance(earlier, dict):
             raise ValueError(f"{out}: the entry of {learner} is not a tuning report (a JSON object)")
         done = None
-        if args.resume and earlier and not earlier.get("complete"):
+        if args.resume and earlier.get("complete"):
+            print(f"[tune {learner}] its search is complete in {out}: kept as it is")
+            continue
+        if args.resume and earlier:
             if earlier.get("seeds") != seeds or earlier.get("steps") != args.steps:
                 raise ValueError(f"{out}: the interrupted search of {learner} ran on seeds {earlier.get('seeds')} "
                                  f"with {earlier.get('steps')} steps, not {seeds} with {args.steps}")

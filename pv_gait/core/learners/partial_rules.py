@@ -457,6 +457,9 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
+        if cfg.credit_deciders:  # every winner of an action of this situation (w among them), read
+            ranked, (care, val) = self._situation(features)  # while the situation's ranking is cached
+            deciders = ranked[self._undominated(care, val)]
         if next_action is None:
             bootstrap = self.value(next_features)
         else:
@@ -465,12 +468,11 @@ class PartialRuleLearner:
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
         self.steps += 1
-        if cfg.credit_deciders:  # every winner of an action of this situation (w among them)
-            ranked, (care, val) = self._situation(features)
-            won = ranked[self._undominated(care, val)]
-            self.wins[won] = self.wins[won] * np.exp(-(self.steps - self.last_win[won]) / cfg.horizon) + 1.0
-            self.last_win[won] = self.steps
-        else:
+        if cfg.credit_deciders:
+            decay = np.exp(-(self.steps - self.last_win[deciders]) / cfg.horizon)
+            self.wins[deciders] = self.wins[deciders] * decay + 1.0
+            self.last_win[deciders] = self.steps
+        else:  # math.exp, as the reported runs were made
             self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / cfg.horizon) + 1.0
             self.last_win[w] = self.steps
 
