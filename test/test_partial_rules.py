@@ -243,22 +243,26 @@ def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     assert learner.rules_removed == 5 and learner.rule(4) == ((2,), descend)
 
 
-@pytest.mark.parametrize("credit", [False, True])
-def test_credit_deciders_counts_the_winner_of_an_avoided_action_as_a_use(credit: bool) -> None:
-    """A rule that predicts a bad command decides that command's value in its situation although
-    the command is no longer executed: with credit_deciders its usefulness is refreshed there
-    (it is not evicted for never winning the executed action); without, only the executed
-    action's winner counts."""
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, credit_deciders=credit))
+@pytest.mark.parametrize("credit", ["executed", "deciders", "losses"])
+@pytest.mark.parametrize("bad_reward", [-50.0, 0.5])
+def test_credit_counts_the_winner_of_an_avoided_action_as_a_use(credit: str, bad_reward: float) -> None:
+    """A rule that rates a command low decides that command's value in its situation although the
+    command is no longer executed: with credit_deciders its usefulness is refreshed there (it is not
+    evicted for never winning the executed action), with credit_losses only if it predicts a loss
+    (a veto's -50, not a poor 0.5); by default only the executed action's winner counts."""
+    config = PRConfig(tau=0, credit_deciders=credit == "deciders", credit_losses=credit == "losses")
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     here, there = np.array([True, False]), np.array([False, True])
     for _ in range(3):
-        learner.learn(here, 1, -50.0, there)  # stepping here is vetoed
+        learner.learn(here, 1, bad_reward, there)  # stepping here is vetoed (or poor)
     bad = learner._keys[learner._key(here, 1, 1)]
     assert learner.last_win[bad] == 3 and learner.confidence(np.array([bad]))[0] > 0
     wins = learner.wins[bad]
-    learner.learn(here, 0, 1.0, there)  # descending is executed: the bad rule still decides "step"
+    learner.learn(here, 0, 60.0, there)  # descending is executed: the bad rule still decides "step"
     assert learner.winner(here, 1) == bad
-    if credit:
+    descend = learner.winner(here, 0)
+    assert learner.last_win[descend] == 4  # the executed action's winner always counts
+    if credit == "deciders" or (credit == "losses" and bad_reward < 0):
         assert learner.last_win[bad] == 4 and learner.wins[bad] > wins
     else:
         assert learner.last_win[bad] == 3 and learner.wins[bad] == wins

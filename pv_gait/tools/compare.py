@@ -4,10 +4,14 @@ Every learner gets the same environment (``pv_gait/HexapodGait-v0``, 200-step
 episodes), the same seeds and the same step budget. Reported per learner and
 K: the online average reward (exploration included, the paper's metric) over
 the last 10% of the run, the greedy evaluation reward of the final policy,
-steps to 90% of the optimum, wall-clock seconds and memory. Each peer runs
-with its library defaults and with one tuned setting, picked among a few
-candidates (``pv_gait.tools.peers.CANDIDATES``) on seeds disjoint from the reported
-ones.
+steps to 90% of the optimum, wall-clock seconds and memory.
+
+The fair protocol (``make compare``) takes every learner's setting from a
+``pv-gait tune`` report (``--tuning``: the same Optuna search budget per learner,
+on seeds 100-119, disjoint from the reported 0..n-1) and, with ``--tuned-only``,
+runs the peers only with it. Without ``--tuning`` each peer's setting is picked
+among a few candidates (``pv_gait.tools.peers.CANDIDATES``) on the tuning seeds,
+and the peers also run with their library defaults.
 """
 
 from __future__ import annotations

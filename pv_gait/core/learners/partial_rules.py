@@ -82,6 +82,11 @@ class PRConfig:
     """A rule's usefulness counts the steps it decided the value of some action of the situation
     (it was the winner of at least one action), not only those it won the executed action: a rule
     that keeps the learner away from a vetoed command is then kept, not evicted for never winning."""
+    credit_losses: bool = False
+    """As ``credit_deciders``, but only for the deciding rules that predict a loss (q < 0, as a veto's
+    return does): they guard against a command and are kept; the rules that merely rate a command
+    low but positive still have to win executed commands to stay (the searched defaults' turnover
+    forgets those, which is what they are for)."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -231,6 +236,9 @@ class PartialRuleLearner:
                     self._add(no_view, 1 << leg, order << leg)
         self._n_initial = n_initial
         self.rules_generated = 0
+        # The one-feature views and their keys, made once: every step looks up one per active feature.
+        self._one_hot = np.eye(n_features, dtype=bool)
+        self._one_hot_keys = [self._key(v, 0, 0)[0] for v in self._one_hot]
 
     # -- bookkeeping -------------------------------------------------------
     @property
@@ -457,9 +465,11 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
-        if cfg.credit_deciders:  # every winner of an action of this situation (w among them), read
-            ranked, (care, val) = self._situation(features)  # while the situation's ranking is cached
+        if cfg.credit_deciders or cfg.credit_losses:  # every winner of an action of this situation
+            ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
+            if not cfg.credit_deciders:
+                deciders = np.union1d(deciders[self.q[deciders] < 0.0], [w])
         if next_action is None:
             bootstrap = self.value(next_features)
         else:
@@ -468,7 +478,7 @@ class PartialRuleLearner:
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
         self.steps += 1
-        if cfg.credit_deciders:
+        if cfg.credit_deciders or cfg.credit_losses:
             decay = np.exp(-(self.steps - self.last_win[deciders]) / cfg.horizon)
             self.wins[deciders] = self.wins[deciders] * decay + 1.0
             self.last_win[deciders] = self.steps
@@ -478,9 +488,8 @@ class PartialRuleLearner:
 
         # (Rules of the executed command) every active feature gets its rule for command a.
         for f in np.flatnonzero(features).tolist():
-            view = np.zeros(self.n_features, dtype=bool)
-            view[f] = True
-            self._add(view, self._all_legs, a)
+            if (self._one_hot_keys[f], self._all_legs, a) not in self._keys:
+                self._add(self._one_hot[f], self._all_legs, a)
         active = self.active(features)
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
