@@ -41,6 +41,8 @@ class HexapodSimNode(Node):
     """
 
     NODE_NAME = "hexapod_sim"
+    #: The loop topics it publishes (a container delivers them in process, pv_gait.ros.intra_process).
+    STEP_OUTPUTS = (contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY)
     #: realtime mode: control steps per second
     DEFAULT_RATE = 10.0
 

@@ -38,9 +38,10 @@ def test_a_robot_node_loads_no_learner_no_task_and_no_gymnasium(node):
     assert not {m for m in loaded if m.split(".")[0] == "gymnasium"}
     assert not {m for m in ours if m.startswith(("pv_gait.core.learners", "pv_gait.core.task", "pv_gait.core.envs",
                                                 "pv_gait.tools", "pv_gait.ros.graph", "pv_gait.ros.bag"))}
-    # all the robot side reaches of the learning package: contract, node support and the seeded streams
-    assert ours == {"pv_gait", "pv_gait.ros", "pv_gait.ros.contract", "pv_gait.ros.node_support", "pv_gait.core",
-                    "pv_gait.core.seeding"}
+    # all the robot side reaches of the learning package: contract, node support (with its intra-process
+    # delivery for containers) and the seeded streams
+    assert ours == {"pv_gait", "pv_gait.ros", "pv_gait.ros.contract", "pv_gait.ros.node_support",
+                    "pv_gait.ros.intra_process", "pv_gait.core", "pv_gait.core.seeding"}
 
 
 @pytest.mark.parametrize("module", ["pv_gait.core.runner", "pv_gait.core.persistence", "pv_gait.core.steplog",

@@ -109,6 +109,10 @@ def test_the_composed_container_reproduces_the_in_process_run_and_its_recorder_m
     closing = (tmp_path / "logs" / "container.log").read_text()
     for name in ("hexapod_sim", "learner"):  # each node of the container stopped cleanly and reported
         assert f"[{name}] " in closing
+    # The loop's five topics went between the nodes in process (joint states, odometry and
+    # features once, stability twice, commands once per step), the recorder got them from DDS.
+    delivered = int(closing.split("[intra-process] ")[1].split()[0])
+    assert 6 * steps <= delivered <= 6 * (steps + 20)
 
 
 def test_three_processes_learn_through_ros(graph):

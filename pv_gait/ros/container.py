@@ -5,11 +5,14 @@
 
 runs the named nodes in one process, one context and one executor, as
 ``rclcpp_components``' component container does for C++ nodes. The nodes, topics,
-QoS, parameters and semantics are exactly those of the separate processes: every
-message still goes through DDS (rclpy has no intra-process transport), but Fast DDS
-delivers between readers and writers of one process without a transport, and no
-step waits for another process to be scheduled. Monitors in other processes (a
-recorder, a watcher) see the same traffic.
+QoS, parameters and semantics are exactly those of the separate processes. The
+loop topics the container's nodes publish go to its other nodes in process
+(pv_gait.ros.intra_process, as rclcpp's intra-process communication: the message
+object itself, no serialisation, no take) and to DDS for every other process, so
+monitors in other processes (a recorder, a watcher, a viewer) see the same
+traffic; ``--no-intra-process`` sends everything through DDS (Fast DDS then
+delivers between the readers and writers of one process without a transport). No
+step waits for another process to be scheduled.
 
 ``-p name:=value`` applies to every node of the container, ``-p node:name:=value``
 to one node (rcl's node-specific rule); a parameter file may have a section per
@@ -57,6 +60,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="build the learner only once the robot's odometry has N subscribers (default 0)")
     p.add_argument("--wait-timeout", type=float, default=30.0, metavar="S",
                    help="seconds to wait for them before building the learner anyway (default 30)")
+    p.add_argument("--no-intra-process", dest="intra_process", action="store_false",
+                   help="deliver between the container's nodes through DDS too (default: in process, "
+                        "as rclcpp's intra-process communication; other processes see the same traffic)")
     return p
 
 
@@ -91,7 +97,7 @@ def main(args: "list[str] | None" = None) -> int:
         print("error: a node can be in a container once", file=sys.stderr)
         return 2
     before = wait_for_monitors(options.nodes, options.wait_for_subscribers, options.wait_timeout)
-    return run_nodes([component(n) for n in options.nodes], args, before=before)
+    return run_nodes([component(n) for n in options.nodes], args, before=before, intra=options.intra_process)
 
 
 if __name__ == "__main__":

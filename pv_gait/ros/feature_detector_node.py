@@ -28,6 +28,9 @@ from pv_gait.ros.node_support import InputMonitor, Param, declare_all, publisher
 class FeatureDetectorNode(Node):
     """Binary feature detectors over the robot's measured leg states."""
 
+    #: The loop topics it publishes (a container delivers them in process, pv_gait.ros.intra_process).
+    STEP_OUTPUTS = (contract.FEATURES,)
+
     #: Steps with every foot in the air after which the node warns: a robot stands on its feet.
     AIRBORNE_STEPS = 20
 

@@ -128,12 +128,13 @@ def node_command(name: str, params_file: "Path | None", overrides: dict[str, obj
 def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps: int, mode: str,
                     env: dict[str, str], log_dir: Path, record: "Path | None" = None,
                     robot: str = "hexapod_sim", learner: "dict[str, object] | None" = None,
-                    composed: bool = False) -> list[NodeProcess]:
+                    composed: bool = False, intra_process: bool = True) -> list[NodeProcess]:
     """The node processes of one run (not started): the robot node (``hexapod_sim`` or
     ``hexapod_mujoco``), the feature detector, the learner (with the extra parameters
     ``learner``), and the recorder if ``record``. ``composed``: the first three run in
     one ``container`` process (pv_gait.ros.container), which builds the learner once
-    the watcher (and the recorder) matched the robot's odometry."""
+    the watcher (and the recorder) matched the robot's odometry, and delivers between
+    them in process unless ``intra_process`` is False."""
     # The simulator keeps its step counter and the learner its checkpoint in the
     # log directory, so that a node restarted by `watch` carries on.
     overrides: dict[str, dict[str, object]] = {
@@ -148,6 +149,8 @@ def graph_processes(params_file: "Path | None", seed: int, algorithm: str, steps
     if composed:
         loop = (robot, "feature_detector", "learner")
         own = [*loop, "--wait-for-subscribers", str(1 + (record is not None))]  # the watcher, the recorder
+        if not intra_process:
+            own.append("--no-intra-process")
         container = NodeProcess("container", node_command("container", params_file, {
             f"{node}:{key}": value for node in loop for key, value in overrides[node].items()}, own),
             env, log_dir / "container.log")
@@ -258,6 +261,9 @@ class GraphConfig:
     """Show a progress bar with the running average reward."""
     composed: bool = False
     """Run robot, feature detector and learner in one container process (pv_gait.ros.container)."""
+    intra_process: bool = True
+    """In a container: deliver between its nodes in process (pv_gait.ros.intra_process); False:
+    through DDS."""
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOT_NODES.values():
@@ -288,7 +294,7 @@ class GraphRun:
             config.record.parent.mkdir(parents=True, exist_ok=True)
         self.processes = graph_processes(params_file, config.seed, config.algorithm, config.steps, config.mode, self.env,
                                          config.log_dir, config.record, robot=config.robot, learner=config.learner,
-                                         composed=config.composed)
+                                         composed=config.composed, intra_process=config.intra_process)
         self.log = StepLog()
         #: perf_counter() at which the watcher received each step's first odometry (the benchmark's clock).
         self.arrivals: dict[int, float] = {}

@@ -21,6 +21,8 @@ in the spinning thread -- but
   of on every wait: a request or an event stays ready until taken, so it is
   answered up to 0.1 s late but never lost, and a step of the lockstep loop
   (three waits in a container) does not pay for some 60 entities each time;
+- runs a container's intra-process deliveries (pv_gait.ros.intra_process)
+  after the callbacks that queued them;
 - honours Ctrl-C / SIGTERM and ``rclpy.shutdown`` as rclpy's executor does
   (``ExternalShutdownException`` once the context is shut down).
 
@@ -57,8 +59,11 @@ class LeanExecutor(SingleThreadedExecutor):
     #: Seconds between two looks at the services and waitables (parameter requests, QoS events).
     EVENT_PERIOD = 0.1
 
-    def __init__(self, *, context=None) -> None:
+    def __init__(self, *, context=None, local: Any = None) -> None:
+        """``local``: a container's pv_gait.ros.intra_process.IntraProcess, whose queued deliveries
+        run right after the callback that queued them, before the next wait."""
         super().__init__(context=context)
+        self._local = local
         self._stale = True  # the wait set must be built (again) before the next wait
         self._wait_set: Any = None
         self._entities: dict[str, list] = {}
@@ -99,6 +104,9 @@ class LeanExecutor(SingleThreadedExecutor):
                         wait_condition: Callable[[], bool] = lambda: False) -> None:
         if self._is_shutdown:
             return
+        if self._local is not None and self._local.pending:  # published outside a callback (a node's start)
+            self._local.run()
+            return
         if self._tasks:  # tasks created with create_task: rclpy's own machinery runs them
             super()._spin_once_impl(timeout_sec, wait_condition)
             return
@@ -131,6 +139,8 @@ class LeanExecutor(SingleThreadedExecutor):
         if slow:
             self._next_events = time.monotonic() + self.EVENT_PERIOD
         self._dispatch(ws, e, slow)
+        if self._local is not None:
+            self._local.run()
 
     def _ready_entities(self, ws: Any, kind: str) -> list:
         """(entity, handle) of the entities of ``kind`` that the last wait found ready, in node order."""

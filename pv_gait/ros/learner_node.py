@@ -54,6 +54,9 @@ class Decision:
 class LearnerNode(Node):
     """Runs a learner against the topic contract."""
 
+    #: The loop topics it publishes (a container delivers them in process, pv_gait.ros.intra_process).
+    STEP_OUTPUTS = (contract.LEG_COMMANDS,)
+
     #: Incomplete steps kept while waiting for their parts.
     WINDOW = 64
     #: Re-sends of an older step by the robot followed after which the learner takes the

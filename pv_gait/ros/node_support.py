@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pv_gait.core.seeding import spawn_rngs
-from pv_gait.ros import contract
+from pv_gait.ros import contract, intra_process
 
 def rng_streams(seed: int) -> dict[str, np.random.Generator]:
     """The run's seeded random streams (``pv_gait.core.seeding``): a node draws from the stream
@@ -36,8 +36,11 @@ def rng_streams(seed: int) -> dict[str, np.random.Generator]:
 
 
 def publisher(node: Node, topic: str):
-    """A publisher of a contract topic, with the contract's type and QoS."""
-    return node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
+    """A publisher of a contract topic, with the contract's type and QoS (in a container with
+    intra-process delivery, it also hands each message to the container's readers of the topic)."""
+    pub = node.create_publisher(contract.TOPIC_TYPES[topic], topic, contract.TOPIC_QOS[topic])
+    local = intra_process.active()
+    return intra_process.LocalPublisher(pub, topic, local) if local is not None and topic in local.topics else pub
 
 
 def subscription(node: Node, topic: str, callback: Callable[[Any], None], monitor: bool = False, raw: bool = False,
@@ -46,7 +49,12 @@ def subscription(node: Node, topic: str, callback: Callable[[Any], None], monito
     (``monitor``: for watchers of a whole run, see contract.reader_qos; ``raw``: the
     callback gets the serialized bytes). ``losses``: count on that monitor the messages
     the reader's history dropped before the node took them (gaps in the publisher's
-    sequence numbers: a burst larger than the reader depth)."""
+    sequence numbers: a burst larger than the reader depth). In a container with intra-process
+    delivery, a node's reader of a topic the container publishes is local (nothing is lost there)."""
+    local = intra_process.active()
+    if local is not None and topic in local.topics and not (monitor or raw):
+        local.subscribe(topic, callback)
+        return intra_process.LocalSubscription(topic)
     qos = contract.reader_qos(topic, monitor)
     if losses is None:
         return node.create_subscription(contract.TOPIC_TYPES[topic], topic, callback, qos, raw=raw)
@@ -309,6 +317,7 @@ def warn_once(node: Node, key: str, text: str) -> None:
 #: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
 EXECUTOR_ENV = "PV_GAIT_EXECUTOR"
 EXECUTORS = ("lean", "rclpy")
+_INTRA_NEEDS_LEAN = f"intra-process delivery needs the lean executor ({EXECUTOR_ENV}=lean)"
 
 
 def executor_kind(kind: "str | None" = None) -> str:
@@ -319,19 +328,25 @@ def executor_kind(kind: "str | None" = None) -> str:
     return kind
 
 
-def make_executor(context=None, kind: "str | None" = None) -> Executor:
+def make_executor(context=None, kind: "str | None" = None,
+                  local: "intra_process.IntraProcess | None" = None) -> Executor:
     """The executor of the pv_gait nodes: ``lean`` (default, pv_gait.ros.lean_executor) or
     ``rclpy`` (rclpy's SingleThreadedExecutor); ``kind`` None reads $PV_GAIT_EXECUTOR.
 
     (rclpy.experimental.EventsExecutor of these Jazzy wheels was tried: the
     lockstep graph made no progress and the nodes ignored SIGINT, so it is
     not offered.)
+
+    ``local``: the container's intra-process delivery, which the lean executor runs after each
+    callback (rclpy's executor cannot: ValueError).
     """
     if executor_kind(kind) == "rclpy":
+        if local is not None:
+            raise ValueError(_INTRA_NEEDS_LEAN)
         return SingleThreadedExecutor(context=context)
     from pv_gait.ros.lean_executor import LeanExecutor
 
-    return LeanExecutor(context=context)
+    return LeanExecutor(context=context, local=local)
 
 
 def parameters_table(params: "tuple[Param, ...] | list[Param]") -> str:
@@ -404,13 +419,17 @@ def run_node(factory: Callable[[], Node], args: "list[str] | None" = None, execu
 
 
 def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = None, executor: "str | None" = None,
-              before: "Callable[[int, list[Node], Executor], None] | None" = None) -> int:
+              before: "Callable[[int, list[Node], Executor], None] | None" = None, intra: bool = False) -> int:
     """run_node for several nodes in one process and one executor (the composition of
     pv_gait.ros.container). ``before(k, nodes, executor)`` runs before the k-th node is
     built (the container waits there for the monitors to match); the nodes stop in
-    reverse order."""
+    reverse order. ``intra``: the loop topics the nodes publish are delivered between them
+    in process (pv_gait.ros.intra_process), and still published to DDS for the others."""
+    local = intra_process.IntraProcess(intra_process.step_outputs(factories)) if intra else None
     try:
         kind = executor_kind(executor)
+        if local is not None and kind != "lean":
+            raise ValueError(_INTRA_NEEDS_LEAN)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -424,8 +443,9 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
         print(f"error: the ROS arguments were refused: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    spinner = make_executor(kind=kind)
+    spinner = make_executor(kind=kind, local=local)
     status = 0
+    intra_process.activate(local)
     try:
         for k, factory in enumerate(factories):
             if before is not None:
@@ -458,5 +478,9 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
             spinner.remove_node(node)
             node.destroy_node()
         spinner.shutdown()
+        if local is not None:
+            print(f"[intra-process] {local.delivered} messages delivered in process on "
+                  f"{', '.join(sorted(local.topics)) or 'no topic'}", file=sys.stderr, flush=True)
+        intra_process.activate(None)
         rclpy.try_shutdown()
     return status

@@ -104,7 +104,8 @@ class CpuPerStep:
 
 
 def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir: Path, record: bool = False,
-                   warmup: int = 200, robot: str = "hexapod_sim", composed: bool = False) -> dict[str, Any]:
+                   warmup: int = 200, robot: str = "hexapod_sim", composed: bool = False,
+                   intra_process: bool = True) -> dict[str, Any]:
     """Lockstep loop through the three node processes (and the recorder if ``record``):
     steps/s, per-step latency, the peak RSS of every node process and the CPU per step of
     every process (:class:`CpuPerStep`).
@@ -118,7 +119,7 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
     config = GraphConfig(steps=steps + warmup, log_dir=log_dir, algorithm=algorithm, robot=robot,
                          domain_id=domain_id,
                          record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0,
-                         composed=composed)
+                         composed=composed, intra_process=intra_process)
     cpu = CpuPerStep(warmup)
     with GraphRun(config, hook=cpu) as graph:
         graph.follow()
@@ -131,7 +132,7 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
     gaps = np.diff(times)
     return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
             "peak_rss_mb": rss, "cpu_us_per_step": cpu_us, "recording": record, "robot": robot,
-            "composed": composed}
+            "composed": composed, **({"intra_process": intra_process} if composed else {})}
 
 
 def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
@@ -267,7 +268,8 @@ def markdown(r: dict[str, Any]) -> str:
                   + (f"; with the echo on the lean executor {lean['round_trips_per_s']:,.0f}." if lean else ".")
                   + " Each case's ratio is to the ping-pong measured right before it.", "",
                   "Every case runs with markers on at 10 Hz. *composed*: robot, feature detector and learner in one "
-                  "container process (pv_gait.ros.container); otherwise one process each. *executor*: the nodes' "
+                  "container process (pv_gait.ros.container), delivering between its nodes in process "
+                  "(pv_gait.ros.intra_process; *_dds*: through DDS); otherwise one process each. *executor*: the nodes' "
                   "executor (pv_gait.ros.lean_executor, or rclpy's SingleThreadedExecutor).", "",
                   ]
         lines += markdown_table(
@@ -288,6 +290,7 @@ ROS_CASES: dict[str, dict[str, Any]] = {
     "pv": {"algorithm": "pv"},
     "pv_rclpy_executor": {"algorithm": "pv", "executor": "rclpy"},
     "pv_composed": {"algorithm": "pv", "composed": True},
+    "pv_composed_dds": {"algorithm": "pv", "composed": True, "intra_process": False},
     "handcoded": {"algorithm": "handcoded"},
     "handcoded_composed": {"algorithm": "handcoded", "composed": True},
     "pv_recording": {"algorithm": "pv", "record": True},
