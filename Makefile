@@ -37,8 +37,10 @@ bench: $(STAMP)
 # PV against SB3 DQN/PPO and XCS: installs the optional peers extra (torch CPU build) first.
 # The fair comparison (issue protocol): every learner with the settings its own `pv-gait tune`
 # search chose on seeds 100-101 (docs/results/compare/tuning.json; `make tune` redoes it), on the
-# reported seeds 0-19 for 50,000 steps. COMPARE_ARGS="--seeds 2 --steps 2000" for a quick look.
-COMPARE_ARGS ?= --seeds 20 --steps 50000 --tuning docs/results/compare/tuning.json --tuned-only
+# reported seeds 0-19 for 50,000 steps, K = 0 (about an hour of both cores; docs/compare.md is
+# its report). COMPARE_ARGS="... --k 0,6" adds the 6 irrelevant features (another hour);
+# COMPARE_ARGS="--seeds 2 --steps 2000" for a quick look.
+COMPARE_ARGS ?= --seeds 20 --steps 50000 --k 0 --tuning docs/results/compare/tuning.json --tuned-only
 compare: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[peers]'
 	$(BIN)/pv-gait compare $(COMPARE_ARGS)

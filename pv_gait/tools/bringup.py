@@ -102,5 +102,6 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     p.add_argument("--composed", action="store_true",
                    help="run robot, feature detector and learner in one container process (pv_gait.ros.container): "
-                        "the same topics, about twice the lockstep rate; a crash then restarts all three")
+                        "the same topics, delivered between the three in process (pv_gait.ros.intra_process): about 3 times "
+                        "the lockstep rate (docs/benchmarks.md); a crash then restarts all three")
     p.set_defaults(func=cmd_bringup)
