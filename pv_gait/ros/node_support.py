@@ -317,14 +317,16 @@ def warn_once(node: Node, key: str, text: str) -> None:
 #: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
 EXECUTOR_ENV = "PV_GAIT_EXECUTOR"
 EXECUTORS = ("lean", "rclpy")
-_INTRA_NEEDS_LEAN = f"intra-process delivery needs the lean executor ({EXECUTOR_ENV}=lean)"
 
 
-def executor_kind(kind: "str | None" = None) -> str:
-    """``kind``, or $PV_GAIT_EXECUTOR, or ``lean``; ValueError for anything else."""
+def executor_kind(kind: "str | None" = None, local: "intra_process.IntraProcess | None" = None) -> str:
+    """``kind``, or $PV_GAIT_EXECUTOR, or ``lean``; ValueError for anything else, and for rclpy's
+    executor with intra-process delivery ``local`` (only the lean executor runs its queue)."""
     kind = kind or os.environ.get(EXECUTOR_ENV) or "lean"
     if kind not in EXECUTORS:
         raise ValueError(f"{EXECUTOR_ENV}={kind!r}: must be one of {', '.join(EXECUTORS)}")
+    if local is not None and kind != "lean":
+        raise ValueError(f"intra-process delivery needs the lean executor ({EXECUTOR_ENV}=lean)")
     return kind
 
 
@@ -340,9 +342,7 @@ def make_executor(context=None, kind: "str | None" = None,
     ``local``: the container's intra-process delivery, which the lean executor runs after each
     callback (rclpy's executor cannot: ValueError).
     """
-    if executor_kind(kind) == "rclpy":
-        if local is not None:
-            raise ValueError(_INTRA_NEEDS_LEAN)
+    if executor_kind(kind, local) == "rclpy":
         return SingleThreadedExecutor(context=context)
     from pv_gait.ros.lean_executor import LeanExecutor
 
@@ -427,9 +427,7 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
     in process (pv_gait.ros.intra_process), and still published to DDS for the others."""
     local = intra_process.IntraProcess(intra_process.step_outputs(factories)) if intra else None
     try:
-        kind = executor_kind(executor)
-        if local is not None and kind != "lean":
-            raise ValueError(_INTRA_NEEDS_LEAN)
+        kind = executor_kind(executor, local)  # checked before rclpy.init, to refuse with one line
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -468,8 +468,8 @@ class PartialRuleLearner:
         if cfg.credit_deciders or cfg.credit_losses:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
-            if not cfg.credit_deciders:
-                deciders = np.union1d(deciders[self.q[deciders] < 0.0], [w])
+            if not cfg.credit_deciders:  # w is among them: no more relevant rule's claim holds its action
+                deciders = deciders[(self.q[deciders] < 0.0) | (deciders == w)]
         if next_action is None:
             bootstrap = self.value(next_features)
         else:
