@@ -20,7 +20,7 @@ demo: $(STAMP)
 	$(BIN)/pv-gait bringup --steps 20000 --algorithm pr
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q --durations=15 test
 
 # The ROS-free tests only (no DDS, no node processes): the edit-test loop.
 test-fast: $(STAMP)

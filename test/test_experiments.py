@@ -76,3 +76,21 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert "| pv |" in md.read_text()
     assert results["mujoco"]["tripod gait"]["median"] > 0 and results["mujoco"]["physics_steps_per_control_step"] == 165
     assert "MuJoCo hexapod" in md.read_text()
+
+
+def test_sensors_experiment_runs_pr_with_each_irrelevant_setting_outside_all(tmp_path):
+    """`experiment sensors`: issue 13's robustness arms, each with its own task, and the differences to K = 0."""
+    from pv_gait.tools.experiments import EXPERIMENTS, experiment_arms
+
+    assert "sensors" not in EXPERIMENTS  # not in `all`: 5 x 20 pr runs of 50,000 steps are their own hour
+    tasks = {arm.label: (arm.task.n_irrelevant, arm.task.irrelevant_rate) for arm in experiment_arms("sensors")}
+    assert tasks == {"pr_k0": (0, 0.5), "pr_k6": (6, 0.5), "pr_k100": (100, 0.5),
+                     "pr_k6_rate0.1": (6, 0.1), "pr_k6_rate0.9": (6, 0.9)}
+    assert main(["experiment", "sensors", "--seeds", "1", "--steps", "1000", "--out", str(tmp_path), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    arms = summary["experiments"]["sensors"]
+    assert set(arms) == set(tasks) and summary["parameters"]["sensors"]["pr_k100"]["task"]["n_irrelevant"] == 100
+    assert len({a["final_mean"] for a in arms.values()}) > 1  # the irrelevant features change the runs
+    text = (tmp_path / "summary.md").read_text()
+    k100 = arms["pr_k100"]["final_mean"] - arms["pr_k0"]["final_mean"]
+    assert f"pr_k100 {k100:+.2f}" in text

@@ -39,6 +39,12 @@ def experiment_arms(name: str) -> list[Arm]:
         "fig5": [Arm("pv", "pv", task=k6), Arm("pr", "pr", task=k6), Arm("qlearning", "qlearning", task=k6)],
         "fig6": [Arm("pv", "pv"), Arm("pv_order1", "pv", pv=PVConfig(generate_views=False)),
                  Arm("pr", "pr"), Arm("pr_no_generation", "pr", pr=PRConfig(tau=0))],
+        # Issue 13's robustness targets for pr: within 1.0 of K = 0 with K = 6 and 100 irrelevant features,
+        # and with irrelevant features active at rates 0.1 and 0.9 (at K = 6, Figure 5's setting).
+        "sensors": [Arm("pr_k0", "pr"), Arm("pr_k6", "pr", task=k6),
+                    Arm("pr_k100", "pr", task=TaskConfig(n_irrelevant=100)),
+                    Arm("pr_k6_rate0.1", "pr", task=TaskConfig(n_irrelevant=6, irrelevant_rate=0.1)),
+                    Arm("pr_k6_rate0.9", "pr", task=TaskConfig(n_irrelevant=6, irrelevant_rate=0.9))],
     }
     if name not in arms:
         raise ValueError(f"unknown experiment {name!r}; choose from {sorted(arms)} or memory/all")
@@ -99,6 +105,7 @@ TITLES = {
     "fig4": "Figure 4: partial views vs Q-learning vs hand-coded gait",
     "fig5": "Figure 5: with 6 irrelevant random features",
     "fig6": "Figure 6: with and without partial view generation",
+    "sensors": "pr with irrelevant features: K = 0, 6, 100; rates 0.1, 0.5, 0.9",
 }
 
 
@@ -162,6 +169,11 @@ def _markdown(summary: dict[str, Any]) -> str:
               f"{s['tripod_seeds']}/{s['seeds']}", f"{s['values_stored']:,}", s["vetoes_per_1000_steps"],
               f"{s['steps_per_second']:,}") for label, s in arms.items()], "lrrrrrrrr")
         lines.append("")
+        if name == "sensors" and "pr_k0" in arms:
+            base = arms["pr_k0"]["final_mean"]
+            lines += [f"Final mean against pr_k0 ({base:.2f}; the target: within 1.0): "
+                      + ", ".join(f"{label} {s['final_mean'] - base:+.2f}" for label, s in arms.items() if label != "pr_k0"),
+                      ""]
     if summary.get("memory"):
         lines += ["## memory", ""]
         lines += markdown_table(("K", "PV values", "Q-learning values", "ratio"),
@@ -219,6 +231,8 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
 
 
 EXPERIMENTS = ("fig4", "fig5", "fig6", "memory")
+#: Experiments outside ``all`` (their own --out directory: each run writes summary.json and curves.csv).
+EXTRA_EXPERIMENTS = ("sensors",)
 DEFAULT_STEPS = 50000
 
 
@@ -261,8 +275,9 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     from pv_gait.tools.args import add_domain_id_argument, positive_int
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics", "warmstart"),
-                   help="physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer; "
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", *EXTRA_EXPERIMENTS, "scaling", "physics", "warmstart"),
+                   help="sensors: pr with K = 0, 6, 100 irrelevant features and rates 0.1/0.9 (not in all); "
+                        "physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer; "
                         "warmstart: PV warmed up on a recorded bag vs from scratch")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per algorithm (default 20)")
     p.add_argument("--steps", type=positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
