@@ -13,11 +13,11 @@ from pv_gait.tools.experiments import memory_table
 
 def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):
     assert main(["experiment", "all", "--seeds", "2", "--steps", "1000", "--jobs", "2", "--out", str(tmp_path), "--quiet"]) == 0
-    for name in ("curves.csv", "summary.json", "summary.md", "fig4.png", "fig5.png", "fig6.png"):
+    for name in ("curves.csv", "summary.json", "summary.md", "fig4.png", "fig5.png", "fig6.png", "sensors.png"):
         assert (tmp_path / name).stat().st_size > 0, name
     assert (tmp_path / "fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary["experiments"]) == {"fig4", "fig5", "fig6"}
+    assert set(summary["experiments"]) == {"fig4", "fig5", "fig6", "sensors"}
     assert set(summary["experiments"]["fig4"]) == {"pv", "pr", "qlearning", "handcoded", "qlearning_10x"}
     assert set(summary["experiments"]["fig6"]) == {"pv", "pv_order1", "pr", "pr_no_generation"}
     for arms in summary["experiments"].values():
@@ -29,6 +29,7 @@ def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):
     assert summary["experiments"]["fig4"]["handcoded"]["final_mean"] > 20  # the rule walks at once
     assert summary["experiments"]["fig4"]["handcoded"]["tripod_seeds"] == 2  # ... a tripod, from any posture
     assert summary["experiments"]["fig6"]["pv"] == summary["experiments"]["fig4"]["pv"]  # same arm, run once
+    assert summary["experiments"]["sensors"]["pr_k6"] == summary["experiments"]["fig5"]["pr"]
     assert summary["memory"][0]["pv_values"] == 23808 and summary["versions"]["numpy"]
     rows = list(csv.DictReader((tmp_path / "curves.csv").open()))
     assert {r["algorithm"] for r in rows} >= {"pv", "qlearning", "handcoded", "pv_order1"}
@@ -78,11 +79,10 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert "MuJoCo hexapod" in md.read_text()
 
 
-def test_sensors_experiment_runs_pr_with_each_irrelevant_setting_outside_all(tmp_path):
+def test_sensors_experiment_runs_pr_with_each_irrelevant_setting(tmp_path):
     """`experiment sensors`: issue 13's robustness arms, each with its own task, and the differences to K = 0."""
-    from pv_gait.tools.experiments import EXPERIMENTS, experiment_arms
+    from pv_gait.tools.experiments import experiment_arms
 
-    assert "sensors" not in EXPERIMENTS  # not in `all`: 5 x 20 pr runs of 50,000 steps are their own hour
     tasks = {arm.label: (arm.task.n_irrelevant, arm.task.irrelevant_rate) for arm in experiment_arms("sensors")}
     assert tasks == {"pr_k0": (0, 0.5), "pr_k6": (6, 0.5), "pr_k100": (100, 0.5),
                      "pr_k6_rate0.1": (6, 0.1), "pr_k6_rate0.9": (6, 0.9)}

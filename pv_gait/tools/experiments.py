@@ -1,6 +1,6 @@
-"""The paper's experiments (Section 4.2): Figures 4, 5, 6 and the memory comparison.
+"""The paper's experiments (Section 4.2): Figures 4, 5, 6, the memory comparison, and pr with irrelevant sensors.
 
-``pv-gait experiment {fig4,fig5,fig6,memory,all}`` runs every (experiment,
+``pv-gait experiment {fig4,fig5,fig6,sensors,memory,all}`` runs every (experiment,
 algorithm, seed) in parallel processes, each deterministic per seed, and
 writes curves.csv, one PNG per figure, summary.json and summary.md.
 """
@@ -40,7 +40,8 @@ def experiment_arms(name: str) -> list[Arm]:
         "fig6": [Arm("pv", "pv"), Arm("pv_order1", "pv", pv=PVConfig(generate_views=False)),
                  Arm("pr", "pr"), Arm("pr_no_generation", "pr", pr=PRConfig(tau=0))],
         # Issue 13's robustness targets for pr: within 1.0 of K = 0 with K = 6 and 100 irrelevant features,
-        # and with irrelevant features active at rates 0.1 and 0.9 (at K = 6, Figure 5's setting).
+        # and with irrelevant features active at rates 0.1 and 0.9 (at K = 6, Figure 5's setting). In `all`,
+        # pr_k0 and pr_k6 are Figure 4's and 5's pr runs (identical arms run once).
         "sensors": [Arm("pr_k0", "pr"), Arm("pr_k6", "pr", task=k6),
                     Arm("pr_k100", "pr", task=TaskConfig(n_irrelevant=100)),
                     Arm("pr_k6_rate0.1", "pr", task=TaskConfig(n_irrelevant=6, irrelevant_rate=0.1)),
@@ -230,9 +231,7 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
     return summary
 
 
-EXPERIMENTS = ("fig4", "fig5", "fig6", "memory")
-#: Experiments outside ``all`` (their own --out directory: each run writes summary.json and curves.csv).
-EXTRA_EXPERIMENTS = ("sensors",)
+EXPERIMENTS = ("fig4", "fig5", "fig6", "sensors", "memory")
 DEFAULT_STEPS = 50000
 
 
@@ -275,8 +274,8 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     from pv_gait.tools.args import add_domain_id_argument, positive_int
 
     p = sub.add_parser("experiment", help="reproduce the paper's figures 4, 5, 6 and the memory comparison")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all", *EXTRA_EXPERIMENTS, "scaling", "physics", "warmstart"),
-                   help="sensors: pr with K = 0, 6, 100 irrelevant features and rates 0.1/0.9 (not in all); "
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", "scaling", "physics", "warmstart"),
+                   help="sensors: pr with K = 0, 6, 100 irrelevant features and rates 0.1/0.9 at K = 6; "
                         "physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer; "
                         "warmstart: PV warmed up on a recorded bag vs from scratch")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per algorithm (default 20)")
