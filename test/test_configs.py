@@ -30,6 +30,8 @@ EDGES = [
     (PRConfig, "mu", [1], [0, 10.0], "mu must be an integer >= 1"),
     (PRConfig, "protect", [0], [-1, 5.0], "protect must be an integer >= 0"),
     (PRConfig, "horizon", [0.01], [0.0], "horizon must be > 0"),
+    (PRConfig, "horizon_growth", [0.0, 2.5], [-0.01], "horizon_growth must be >= 0"),
+    (PRConfig, "credit_after", [0, 30000], [-1, 5.0], "credit_after must be an integer >= 0"),
     (QConfig, "alpha", [0.001, 1.0], [0.0, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "epsilon", [0.0, 1.0], [-0.01, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "gamma", [0.0, 0.999], [1.0, -0.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),

@@ -243,29 +243,41 @@ def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     assert learner.rules_removed == 5 and learner.rule(4) == ((2,), descend)
 
 
-@pytest.mark.parametrize("credit", ["executed", "deciders", "losses"])
+@pytest.mark.parametrize("credit", ["executed", "deciders", "losses", "vetoes"])
 @pytest.mark.parametrize("bad_reward", [-50.0, 0.5])
-def test_credit_counts_the_winner_of_an_avoided_action_as_a_use(credit: str, bad_reward: float) -> None:
+@pytest.mark.parametrize("next_value", [0.0, 300.0])
+def test_credit_counts_the_winner_of_an_avoided_action_as_a_use(credit: str, bad_reward: float,
+                                                                  next_value: float) -> None:
     """A rule that rates a command low decides that command's value in its situation although the
     command is no longer executed: with credit_deciders its usefulness is refreshed there (it is not
-    evicted for never winning the executed action), with credit_losses only if it predicts a loss
-    (a veto's -50, not a poor 0.5); by default only the executed action's winner counts."""
-    config = PRConfig(tau=0, credit_deciders=credit == "deciders", credit_losses=credit == "losses")
+    evicted for never winning the executed action), with credit_losses only if it predicts a negative
+    return (a veto's -50 where nothing follows, not a poor 0.5, nor a veto before a situation worth
+    300: -50 + 0.9 * 300 > 0), with credit_vetoes if its rewards were a loss (the veto's -50, whatever
+    follows); by default only the executed action's winner counts."""
+    config = PRConfig(tau=0, credit_deciders=credit == "deciders", credit_losses=credit == "losses",
+                      credit_vetoes=credit == "vetoes", credit_after=0)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     here, there = np.array([True, False]), np.array([False, True])
+    if next_value:
+        learner.learn(there, 0, next_value, here)  # descending there is worth next_value
+        learner.learn(there, 0, next_value, here)
+    t0 = learner.steps
     for _ in range(3):
         learner.learn(here, 1, bad_reward, there)  # stepping here is vetoed (or poor)
     bad = learner._keys[learner._key(here, 1, 1)]
-    assert learner.last_win[bad] == 3 and learner.confidence(np.array([bad]))[0] > 0
+    assert learner.last_win[bad] == t0 + 3 and learner.confidence(np.array([bad]))[0] > 0
+    assert (learner.q[bad] < 0) == (bad_reward < 0 and not next_value)
     wins = learner.wins[bad]
     learner.learn(here, 0, 60.0, there)  # descending is executed: the bad rule still decides "step"
     assert learner.winner(here, 1) == bad
     descend = learner.winner(here, 0)
-    assert learner.last_win[descend] == 4  # the executed action's winner always counts
-    if credit == "deciders" or (credit == "losses" and bad_reward < 0):
-        assert learner.last_win[bad] == 4 and learner.wins[bad] > wins
+    assert learner.last_win[descend] == t0 + 4  # the executed action's winner always counts
+    if (credit == "deciders" or (credit == "losses" and learner.q[bad] < 0)
+            or (credit == "vetoes" and bad_reward < 0)):
+        assert learner.last_win[bad] == t0 + 4 and learner.wins[bad] > wins
     else:
-        assert learner.last_win[bad] == 3 and learner.wins[bad] == wins
+        assert learner.last_win[bad] == t0 + 3 and learner.wins[bad] == wins
+    assert learner.values_stored == (11 if credit == "vetoes" else 10) * config.mu
 
 
 def test_same_seed_same_run() -> None:
@@ -306,3 +318,34 @@ def test_inspect_shows_the_rules_that_decide_the_tripod_cycle(tmp_path, capsys) 
     assert main(["inspect", str(path), "--top", "3"]) == 0
     out = capsys.readouterr().out
     assert "PartialRuleLearner" in out and f"{learner.n_rules} rules" in out and out.count("decided by") == 4
+
+
+def test_horizon_growth_lengthens_the_usefulness_decay_with_age() -> None:
+    """With horizon_growth g the decay's time constant at step t is horizon + g t: a win 50 steps
+    after the last one, at step 1,000, keeps exp(-50 / (100 + 0.4 * 1000)) of the count."""
+    here = np.array([True, False])
+    for growth in (0.0, 0.4):
+        learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, horizon=100.0,
+                                                                              horizon_growth=growth))
+        learner.learn(here, 1, 5.0, here)
+        learner.learn(here, 1, 5.0, here)  # now (f0, step) predicts 5 and wins "step" here
+        w = learner.winner(here, 1)
+        assert w != 0 and learner.wins[w] == 1.0
+        learner.wins[w], learner.last_win[w], learner.steps = 2.0, 950, 999
+        learner.learn(here, 1, 5.0, here)  # learn() counts step 1,000 before it credits
+        assert learner.wins[w] == pytest.approx(2.0 * np.exp(-50.0 / (100.0 + growth * 1000.0)) + 1.0)
+
+
+def test_credit_applies_only_after_credit_after_steps() -> None:
+    """With credit_after = 4 the veto rule is not credited at step 4 (four steps have not yet passed)
+    and is at step 5: a turnover phase first, then the memory of the vetoes."""
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, credit_vetoes=True, credit_after=4))
+    here, there = np.array([True, False]), np.array([False, True])
+    for _ in range(3):
+        learner.learn(here, 1, -50.0, there)  # stepping here is vetoed
+    bad = learner._keys[learner._key(here, 1, 1)]
+    assert learner.r[bad] == -50.0 and learner.last_win[bad] == 3
+    learner.learn(here, 0, 60.0, there)  # step 4: descending is executed, the veto rule decides "step"
+    assert learner.winner(here, 1) == bad and learner.last_win[bad] == 3
+    learner.learn(here, 0, 60.0, there)  # step 5
+    assert learner.last_win[bad] == 5

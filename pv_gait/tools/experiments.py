@@ -173,8 +173,8 @@ def _markdown(summary: dict[str, Any]) -> str:
         if name == "sensors" and "pr_k0" in arms:
             base = arms["pr_k0"]["final_mean"]
             lines += [f"Final mean against pr_k0 ({base:.2f}; the target: within 1.0): "
-                      + ", ".join(f"{label} {s['final_mean'] - base:+.2f}" for label, s in arms.items() if label != "pr_k0"),
-                      ""]
+                      + ", ".join(f"{label} {s['final_mean'] - base:+.2f}"
+                                  for label, s in arms.items() if label != "pr_k0"), ""]
     if summary.get("memory"):
         lines += ["## memory", ""]
         lines += markdown_table(("K", "PV values", "Q-learning values", "ratio"),

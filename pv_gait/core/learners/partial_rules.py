@@ -16,6 +16,7 @@ Names, explained once (docs/algorithm.md, section "Partial rules"):
           how many interval half-widths it misses by).
 - c[w]    confidence beta * smoothstep(i / eta), in [0, beta] (pv's sigmoid-like table).
 - m[w]    learning rate max(alpha, 1 - c): the seed paper's 1 - c, floored at alpha.
+- r[w]    mean immediate reward of w's updates (with ``credit_vetoes`` only).
 - relevance c / (1 + e) (the seed paper's rho times c); the *winner* for an
           action is the most relevant competing rule that claims it.
 - support[w] the features present at every update of w; w competes only in
@@ -66,6 +67,9 @@ class PRConfig:
     """Steps a generated rule is safe from eviction (time to gather evidence)."""
     horizon: float = 1000.0
     """Time constant (steps) of the decay of a rule's usefulness (its recent wins)."""
+    horizon_growth: float = 0.0
+    """Steps the horizon gains per step of the learner's age (horizon + horizon_growth * steps): a
+    memory that lengthens as the values settle (0: a fixed horizon)."""
     leg_rules: bool = False
     """Also start with the empty-view rules that command a single leg (partial commands)."""
     claim_tried: bool = True
@@ -78,15 +82,25 @@ class PRConfig:
     (the seed paper's future work: confidence moved in proportion to the error)."""
     alpha: float = 0.0
     """Floor of the learning rate 1 - c (the sequel's rate separate from confidence; 0: none)."""
-    credit_deciders: bool = False
+    credit_deciders: bool = True
     """A rule's usefulness counts the steps it decided the value of some action of the situation
     (it was the winner of at least one action), not only those it won the executed action: a rule
-    that keeps the learner away from a vetoed command is then kept, not evicted for never winning."""
+    that keeps the learner away from a vetoed command is then kept, not evicted for never winning.
+    On by default after ``credit_after`` steps (docs/algorithm.md, "Keeping the veto rules")."""
     credit_losses: bool = False
     """As ``credit_deciders``, but only for the deciding rules that predict a loss (q < 0, as a veto's
     return does): they guard against a command and are kept; the rules that merely rate a command
     low but positive still have to win executed commands to stay (the searched defaults' turnover
     forgets those, which is what they are for)."""
+    credit_vetoes: bool = False
+    """As ``credit_losses``, but the loss is read from the immediate rewards: the deciding rules whose
+    mean reward r < 0 (in this task only a vetoed command's -50 is negative) are credited. A veto's
+    return, -50 + gamma V, is positive once the values have grown, so q < 0 misses these rules. Adds
+    r, one value per rule."""
+    credit_after: int = 30000
+    """Steps after which the credit modes above apply; until then only the executed action's winner
+    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
+    on the tuning seeds against 20,000 and 40,000)."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -98,6 +112,8 @@ class PRConfig:
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
             "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
             "horizon must be > 0": self.horizon > 0,
+            "horizon_growth must be >= 0": self.horizon_growth >= 0.0,
+            "credit_after must be an integer >= 0": isinstance(self.credit_after, int) and self.credit_after >= 0,
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
         })
 
@@ -213,7 +229,7 @@ class PartialRuleLearner:
         self.care = np.zeros(mu, dtype=np.int64)  # legs the command names (bit j: leg j)
         self.val = np.zeros(mu, dtype=np.int64)  # their orders (bit j set: step)
         self.in_use = np.zeros(mu, dtype=bool)
-        self.q, self.e, self.i, self.uses = (np.zeros(mu) for _ in range(4))
+        self.q, self.e, self.i, self.uses, self.r = (np.zeros(mu) for _ in range(5))
         self.seen_step = np.zeros(mu, dtype=np.int64)  # legs updated with a step order
         self.seen_descend = np.zeros(mu, dtype=np.int64)  # legs updated with a descend order
         self.wins = np.zeros(mu)  # usefulness: decayed count of wins on executed actions
@@ -249,9 +265,9 @@ class PartialRuleLearner:
     @property
     def values_stored(self) -> int:
         """Ten learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, the support
-        mask, wins, last win, creation step): 10 * mu. As in the paper's accounting for views, the
-        rules' features and commands are not counted."""
-        return 10 * self.config.mu
+        mask, wins, last win, creation step): 10 * mu, and 11 * mu with ``credit_vetoes`` (r). As in
+        the paper's accounting for views, the rules' features and commands are not counted."""
+        return (11 if self.config.credit_vetoes else 10) * self.config.mu
 
     def rule(self, slot: int) -> tuple[tuple[int, ...], dict[int, bool]]:
         """(feature indices, {leg: steps?}) of the rule in ``slot``."""
@@ -277,7 +293,7 @@ class PartialRuleLearner:
         self.support[slot] = self._support_f[slot] = slot != 0
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
-        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = 0.0
+        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = self.r[slot] = 0.0
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
         self._keys[key] = slot
@@ -291,7 +307,7 @@ class PartialRuleLearner:
         slots = slots[(slots >= self._n_initial) & (self.steps - self.created[slots] >= self.config.protect)]
         if slots.size == 0:
             return False
-        useful = self.wins[slots] * np.exp(-(self.steps - self.last_win[slots]) / self.config.horizon)
+        useful = self.wins[slots] * np.exp(-(self.steps - self.last_win[slots]) / self._horizon())
         slot = int(slots[np.argmin(useful)])
         del self._keys[self._key(self.view[slot], self.care[slot], self.val[slot])]
         self.in_use[slot] = False
@@ -299,6 +315,10 @@ class PartialRuleLearner:
         self._version += 1
         self.rules_removed += 1
         return True
+
+    def _horizon(self) -> float:
+        """Today's time constant of the usefulness decay."""
+        return self.config.horizon + self.config.horizon_growth * self.steps
 
     # -- the rules of a situation ----------------------------------------------
     def active(self, features: np.ndarray) -> np.ndarray:
@@ -465,11 +485,14 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
-        if cfg.credit_deciders or cfg.credit_losses:  # every winner of an action of this situation
+        credit_deciders = cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes
+        credit_deciders = credit_deciders and self.steps >= cfg.credit_after
+        if credit_deciders:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
             if not cfg.credit_deciders:  # w is among them: no more relevant rule's claim holds its action
-                deciders = deciders[(self.q[deciders] < 0.0) | (deciders == w)]
+                loss = self.r[deciders] if cfg.credit_vetoes else self.q[deciders]
+                deciders = deciders[(loss < 0.0) | (deciders == w)]
         if next_action is None:
             bootstrap = self.value(next_features)
         else:
@@ -478,12 +501,12 @@ class PartialRuleLearner:
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
         self.steps += 1
-        if cfg.credit_deciders or cfg.credit_losses:
-            decay = np.exp(-(self.steps - self.last_win[deciders]) / cfg.horizon)
+        if credit_deciders:
+            decay = np.exp(-(self.steps - self.last_win[deciders]) / self._horizon())
             self.wins[deciders] = self.wins[deciders] * decay + 1.0
             self.last_win[deciders] = self.steps
         else:  # math.exp, as the reported runs were made
-            self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / cfg.horizon) + 1.0
+            self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / self._horizon()) + 1.0
             self.last_win[w] = self.steps
 
         # (Rules of the executed command) every active feature gets its rule for command a.
@@ -493,15 +516,16 @@ class PartialRuleLearner:
         active = self.active(features)
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
-        self._update(agree, features, a, target)
+        self._update(agree, features, a, target, float(reward))
         if error > cfg.delta and cfg.tau:
             self._generate(agree, q_old, c_old, target)
 
-    def _update(self, rules: np.ndarray, features: np.ndarray, a: int, target: float) -> None:
+    def _update(self, rules: np.ndarray, features: np.ndarray, a: int, target: float, reward: float) -> None:
         """The seed paper's statistics update (Algorithm 3) on ``rules``, active in the situation
         ``features``: rate m = max(alpha, 1 - c); the confidence index moves +1 (up to eta) when the
         target falls in [q - 2e, q + 2e], else down by 1 (or in proportion to the miss); the support
-        keeps only the features this situation has."""
+        keeps only the features this situation has; with ``credit_vetoes`` r follows the reward at
+        q's rate."""
         cfg = self.config
         q, e, i = self.q[rules], self.e[rules], self.i[rules]
         keep = np.minimum(1.0 - cfg.alpha, self.confidence(rules))  # 1 - m, exactly c when alpha = 0
@@ -512,6 +536,8 @@ class PartialRuleLearner:
         drop = np.floor(np.minimum(miss / np.maximum(2.0 * e, 1e-300), cfg.eta)) if cfg.proportional else 1.0
         i = np.where(inside, np.minimum(i + 1.0, cfg.eta), np.maximum(i - drop, 0.0))
         self._tested_in(rules, features)  # bumps _version: the cache is stale from here on
+        if cfg.credit_vetoes:
+            self.r[rules] = keep * self.r[rules] + (1.0 - keep) * reward
         self.q[rules], self.e[rules], self.i[rules] = q, e, i
         self.uses[rules] += 1.0
         self.seen_step[rules] |= a
