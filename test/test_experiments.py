@@ -29,7 +29,13 @@ def test_experiment_all_writes_curves_figures_and_summaries(tmp_path, capsys):
     assert summary["experiments"]["fig4"]["handcoded"]["final_mean"] > 20  # the rule walks at once
     assert summary["experiments"]["fig4"]["handcoded"]["tripod_seeds"] == 2  # ... a tripod, from any posture
     assert summary["experiments"]["fig6"]["pv"] == summary["experiments"]["fig4"]["pv"]  # same arm, run once
-    assert summary["experiments"]["sensors"]["pr_k6"] == summary["experiments"]["fig5"]["pr"]
+    sensors = summary["experiments"]["sensors"]
+    assert sensors["pr_k0"] == summary["experiments"]["fig4"]["pr"]  # identical arms, run once
+    assert sensors["pr_k6"] == summary["experiments"]["fig5"]["pr"]
+    assert summary["parameters"]["sensors"]["pr_k100"]["task"]["n_irrelevant"] == 100
+    assert len({a["final_mean"] for a in sensors.values()}) > 1  # the irrelevant features change the runs
+    k100 = sensors["pr_k100"]["final_mean"] - sensors["pr_k0"]["final_mean"]
+    assert f"pr_k100 {k100:+.2f}" in (tmp_path / "summary.md").read_text()
     assert summary["memory"][0]["pv_values"] == 23808 and summary["versions"]["numpy"]
     rows = list(csv.DictReader((tmp_path / "curves.csv").open()))
     assert {r["algorithm"] for r in rows} >= {"pv", "qlearning", "handcoded", "pv_order1"}
@@ -79,18 +85,12 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert "MuJoCo hexapod" in md.read_text()
 
 
-def test_sensors_experiment_runs_pr_with_each_irrelevant_setting(tmp_path):
-    """`experiment sensors`: issue 13's robustness arms, each with its own task, and the differences to K = 0."""
+def test_sensors_experiment_runs_pr_with_each_irrelevant_setting():
+    """`experiment sensors`: issue 13's robustness arms, each with its own task (the run itself is in
+    the `all` test above)."""
     from pv_gait.tools.experiments import experiment_arms
 
-    tasks = {arm.label: (arm.task.n_irrelevant, arm.task.irrelevant_rate) for arm in experiment_arms("sensors")}
-    assert tasks == {"pr_k0": (0, 0.5), "pr_k6": (6, 0.5), "pr_k100": (100, 0.5),
-                     "pr_k6_rate0.1": (6, 0.1), "pr_k6_rate0.9": (6, 0.9)}
-    assert main(["experiment", "sensors", "--seeds", "1", "--steps", "1000", "--out", str(tmp_path), "--quiet"]) == 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    arms = summary["experiments"]["sensors"]
-    assert set(arms) == set(tasks) and summary["parameters"]["sensors"]["pr_k100"]["task"]["n_irrelevant"] == 100
-    assert len({a["final_mean"] for a in arms.values()}) > 1  # the irrelevant features change the runs
-    text = (tmp_path / "summary.md").read_text()
-    k100 = arms["pr_k100"]["final_mean"] - arms["pr_k0"]["final_mean"]
-    assert f"pr_k100 {k100:+.2f}" in text
+    tasks = {arm.label: (arm.algorithm, arm.task.n_irrelevant, arm.task.irrelevant_rate)
+             for arm in experiment_arms("sensors")}
+    assert tasks == {"pr_k0": ("pr", 0, 0.5), "pr_k6": ("pr", 6, 0.5), "pr_k100": ("pr", 100, 0.5),
+                     "pr_k6_rate0.1": ("pr", 6, 0.1), "pr_k6_rate0.9": ("pr", 6, 0.9)}
