@@ -349,3 +349,22 @@ def test_credit_applies_only_after_credit_after_steps() -> None:
     assert learner.winner(here, 1) == bad and learner.last_win[bad] == 3
     learner.learn(here, 0, 60.0, there)  # step 5
     assert learner.last_win[bad] == 5
+
+
+@pytest.mark.parametrize("on_hits", [False, True])
+def test_support_on_hits_keeps_a_missed_situation_out_of_the_support(on_hits: bool) -> None:
+    """A confident rule updated where it mispredicts: by default its support narrows to the features
+    both situations share (it comes to compete there too); with support_on_hits it stays as its hits
+    made it, while its statistics still take the miss."""
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, support_on_hits=on_hits))
+    a, b, nowhere = np.array([True, True, False]), np.array([True, False, True]), np.array([False, False, True])
+    for _ in range(20):
+        learner.learn(a, 1, 10.0, nowhere)  # nothing is known where it goes: the target is the reward
+    rule = learner._keys[learner._key(np.array([True, False, False]), 1, 1)]
+    assert learner.support[rule].tolist() == [True, True, False]
+    i_before = learner.i[rule]
+    learner.learn(b, 1, 100.0, nowhere)  # far outside [q - 2e, q + 2e]
+    assert learner.i[rule] == i_before - 1 and learner.q[rule] > 10.0
+    assert learner.support[rule].tolist() == ([True, True, False] if on_hits else [True, False, False])
+    learner.learn(a, 1, 10.0, nowhere)  # a hit where it was right keeps narrowing as before
+    assert learner.support[rule].tolist() == ([True, True, False] if on_hits else [True, False, False])

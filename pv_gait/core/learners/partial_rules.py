@@ -77,6 +77,9 @@ class PRConfig:
     tested_situations: bool = True
     """A rule competes for actions only in situations holding every feature that was present at all
     of its updates (its *support*): it never vouches for a kind of situation it was not tested in."""
+    support_on_hits: bool = False
+    """The support narrows only with the situations where the update's target fell inside the rule's
+    interval: a rule that mispredicts in a kind of situation does not come to compete there."""
     proportional: bool = False
     """On a miss, lower the confidence index by floor(|target - q| / 2e), at most eta, instead of by 1
     (the seed paper's future work: confidence moved in proportion to the error)."""
@@ -535,7 +538,7 @@ class PartialRuleLearner:
         inside = miss <= 2.0 * e
         drop = np.floor(np.minimum(miss / np.maximum(2.0 * e, 1e-300), cfg.eta)) if cfg.proportional else 1.0
         i = np.where(inside, np.minimum(i + 1.0, cfg.eta), np.maximum(i - drop, 0.0))
-        self._tested_in(rules, features)  # bumps _version: the cache is stale from here on
+        self._tested_in(rules[inside] if cfg.support_on_hits else rules, features)  # bumps _version
         if cfg.credit_vetoes:
             self.r[rules] = keep * self.r[rules] + (1.0 - keep) * reward
         self.q[rules], self.e[rules], self.i[rules] = q, e, i
