@@ -89,7 +89,7 @@ class PRConfig:
     """A rule's usefulness counts the steps it decided the value of some action of the situation
     (it was the winner of at least one action), not only those it won the executed action: a rule
     that keeps the learner away from a vetoed command is then kept, not evicted for never winning.
-    On by default after ``credit_after`` steps (docs/algorithm.md, "Keeping the veto rules")."""
+    On by default after ``credit_after`` steps (docs/algorithm.md, "Keeping the rules that decide")."""
     credit_losses: bool = False
     """As ``credit_deciders``, but only for the deciding rules that predict a loss (q < 0, as a veto's
     return does): they guard against a command and are kept; the rules that merely rate a command
@@ -235,7 +235,7 @@ class PartialRuleLearner:
         self.q, self.e, self.i, self.uses, self.r = (np.zeros(mu) for _ in range(5))
         self.seen_step = np.zeros(mu, dtype=np.int64)  # legs updated with a step order
         self.seen_descend = np.zeros(mu, dtype=np.int64)  # legs updated with a descend order
-        self.wins = np.zeros(mu)  # usefulness: decayed count of wins on executed actions
+        self.wins = np.zeros(mu)  # usefulness: decayed count of wins (or decisions, after credit_after)
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
         self._keys: dict[tuple[bytes, int, int], int] = {}
