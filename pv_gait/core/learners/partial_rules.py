@@ -100,6 +100,12 @@ class PRConfig:
     mean reward r < 0 (in this task only a vetoed command's -50 is negative) are credited. A veto's
     return, -50 + gamma V, is positive once the values have grown, so q < 0 misses these rules. Adds
     r, one value per rule."""
+    credit_correctors: bool = True
+    """After ``credit_after`` steps, also count as used the tested rules that predicted the target
+    better than the winner where the winner erred by more than delta: a specific rule that is right
+    where an over-general confident one is wrong survives until it is confident enough to win (on by
+    default: tuning seeds 100-115, 23.74 against 22.30; docs/algorithm.md, "Keeping the rules that
+    would correct the winner")."""
     credit_after: int = 30000
     """Steps after which the credit modes above apply; until then only the executed action's winner
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
@@ -488,8 +494,8 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
-        credit_deciders = cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes
-        credit_deciders = credit_deciders and self.steps >= cfg.credit_after
+        late = self.steps >= cfg.credit_after
+        credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late
         if credit_deciders:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
@@ -519,6 +525,12 @@ class PartialRuleLearner:
         active = self.active(features)
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
+        if cfg.credit_correctors and late and error > cfg.delta:
+            # The tested rules that predicted this target better than the erring winner: the
+            # rules that would correct it once confident, kept while they gather the evidence.
+            better = agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0) & (agree != w)]
+            self.wins[better] = self.wins[better] * np.exp(-(self.steps - self.last_win[better]) / self._horizon()) + 1.0
+            self.last_win[better] = self.steps
         self._update(agree, features, a, target, float(reward))
         if error > cfg.delta and cfg.tau:
             self._generate(agree, q_old, c_old, target)
