@@ -241,7 +241,7 @@ class PartialRuleLearner:
         self.q, self.e, self.i, self.uses, self.r = (np.zeros(mu) for _ in range(5))
         self.seen_step = np.zeros(mu, dtype=np.int64)  # legs updated with a step order
         self.seen_descend = np.zeros(mu, dtype=np.int64)  # legs updated with a descend order
-        self.wins = np.zeros(mu)  # usefulness: decayed count of wins (or decisions, after credit_after)
+        self.wins = np.zeros(mu)  # usefulness: decayed count of wins (after credit_after also decisions, corrections)
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
         self._keys: dict[tuple[bytes, int, int], int] = {}
@@ -511,9 +511,7 @@ class PartialRuleLearner:
         error = abs(self.q[w] - target)
         self.steps += 1
         if credit_deciders:
-            decay = np.exp(-(self.steps - self.last_win[deciders]) / self._horizon())
-            self.wins[deciders] = self.wins[deciders] * decay + 1.0
-            self.last_win[deciders] = self.steps
+            self._credit(deciders)
         else:  # math.exp, as the reported runs were made
             self.wins[w] = self.wins[w] * math.exp(-(self.steps - self.last_win[w]) / self._horizon()) + 1.0
             self.last_win[w] = self.steps
@@ -528,12 +526,16 @@ class PartialRuleLearner:
         if cfg.credit_correctors and late and error > cfg.delta:
             # The tested rules that predicted this target better than the erring winner: the
             # rules that would correct it once confident, kept while they gather the evidence.
-            better = agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0) & (agree != w)]
-            self.wins[better] = self.wins[better] * np.exp(-(self.steps - self.last_win[better]) / self._horizon()) + 1.0
-            self.last_win[better] = self.steps
+            self._credit(agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0) & (agree != w)])
         self._update(agree, features, a, target, float(reward))
         if error > cfg.delta and cfg.tau:
             self._generate(agree, q_old, c_old, target)
+
+    def _credit(self, rules: np.ndarray) -> None:
+        """Count this step as a use of ``rules``: their decayed usefulness gains 1."""
+        decay = np.exp(-(self.steps - self.last_win[rules]) / self._horizon())
+        self.wins[rules] = self.wins[rules] * decay + 1.0
+        self.last_win[rules] = self.steps
 
     def _update(self, rules: np.ndarray, features: np.ndarray, a: int, target: float, reward: float) -> None:
         """The seed paper's statistics update (Algorithm 3) on ``rules``, active in the situation
