@@ -370,13 +370,16 @@ def test_support_on_hits_keeps_a_missed_situation_out_of_the_support(on_hits: bo
     assert learner.support[rule].tolist() == ([True, True, False] if on_hits else [True, False, False])
 
 
-@pytest.mark.parametrize("correctors", [False, True])
-def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(correctors: bool) -> None:
+@pytest.mark.parametrize(("correctors", "after", "delta", "credited"),
+                         [(False, 0, 1.0, False), (True, 0, 1.0, True), (True, 100, 1.0, False), (True, 0, 50.0, False)])
+def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(correctors: bool, after: int,
+                                                                           delta: float, credited: bool) -> None:
     """A confident general rule (f0, step) learned at 10 where f0 is alone errs by about 8 where f1
     is also present (worth 2): with credit_correctors the tested rule (f1, step), which predicted 2
     there, counts as used although it does not win; without it its usefulness stays zero (the
-    first to be evicted). Untested rules (q not yet learned) are never credited."""
-    config = PRConfig(tau=0, delta=1.0, credit_deciders=False, credit_correctors=correctors, credit_after=0)
+    first to be evicted). Untested rules (q not yet learned) are never credited, nor anything before
+    credit_after steps or where the winner's error is within delta."""
+    config = PRConfig(tau=0, delta=delta, credit_deciders=False, credit_correctors=correctors, credit_after=after)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     alone, both, nothing = np.array([True, False]), np.array([True, True]), np.array([False, False])
     for _ in range(6):
@@ -385,9 +388,12 @@ def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(corr
     learner.learn(both, 1, 2.0, nothing)  # creates (f1, step) and tests it once
     specific = learner._keys[learner._key(np.array([False, True]), 1, 1)]
     assert learner.uses[specific] == 1 and learner.wins[specific] == 0.0
-    assert learner.winner(both, 1) == general and abs(learner.q[general] - 2.0) > 1.0
+    assert learner.winner(both, 1) == general and 1.0 < abs(learner.q[general] - 2.0) < 50.0
+    wins, last = learner.wins[general], learner.last_win[general]
     learner.learn(both, 1, 2.0, nothing)
-    if correctors:
+    # The winner is credited once, as the executed action's winner (not again as its own corrector).
+    assert learner.wins[general] == pytest.approx(wins * np.exp(-(learner.steps - last) / 1000.0) + 1.0)
+    if credited:
         assert learner.wins[specific] == 1.0 and learner.last_win[specific] == learner.steps
     else:
         assert learner.wins[specific] == 0.0 and learner.last_win[specific] == 7

@@ -524,9 +524,10 @@ class PartialRuleLearner:
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
         if cfg.credit_correctors and late and error > cfg.delta:
-            # The tested rules that predicted this target better than the erring winner: the
-            # rules that would correct it once confident, kept while they gather the evidence.
-            self._credit(agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0) & (agree != w)])
+            # The tested rules that predicted this target better than the erring winner (strictly:
+            # not the winner itself), the rules that would correct it once confident, are kept
+            # while they gather the evidence.
+            self._credit(agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0)])
         self._update(agree, features, a, target, float(reward))
         if error > cfg.delta and cfg.tau:
             self._generate(agree, q_old, c_old, target)
