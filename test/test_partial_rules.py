@@ -371,7 +371,8 @@ def test_support_on_hits_keeps_a_missed_situation_out_of_the_support(on_hits: bo
 
 
 @pytest.mark.parametrize(("correctors", "after", "delta", "credited"),
-                         [(False, 0, 1.0, False), (True, 0, 1.0, True), (True, 100, 1.0, False), (True, 0, 50.0, False)])
+                         [(False, 0, 1.0, False), (True, 0, 1.0, True),
+                          (True, 100, 1.0, False), (True, 0, 50.0, False)])
 def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(correctors: bool, after: int,
                                                                            delta: float, credited: bool) -> None:
     """A confident general rule (f0, step) learned at 10 where f0 is alone errs by about 8 where f1

@@ -509,6 +509,7 @@ class PartialRuleLearner:
         target = float(reward) + cfg.gamma * bootstrap
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
+        erred = error > cfg.delta  # the winner's prediction failed: generate, credit its correctors
         self.steps += 1
         if credit_deciders:
             self._credit(deciders)
@@ -523,13 +524,13 @@ class PartialRuleLearner:
         active = self.active(features)
         agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
-        if cfg.credit_correctors and late and error > cfg.delta:
+        if cfg.credit_correctors and late and erred:
             # The tested rules that predicted this target better than the erring winner (strictly:
             # not the winner itself), the rules that would correct it once confident, are kept
             # while they gather the evidence.
             self._credit(agree[(np.abs(q_old - target) < error) & (self.uses[agree] > 0)])
         self._update(agree, features, a, target, float(reward))
-        if error > cfg.delta and cfg.tau:
+        if erred and cfg.tau:
             self._generate(agree, q_old, c_old, target)
 
     def _credit(self, rules: np.ndarray) -> None:
