@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from pv_gait.core.runner import RunResult, run
+from pv_gait.core.task import TaskConfig
 
 SEEDS = range(4)
 STEPS = 8000
@@ -59,7 +60,7 @@ def test_the_greedy_policy_after_training_walks(trained):
     """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random."""
     from pv_gait.tools.compare import evaluate_learner
 
-    scores = [evaluate_learner(trained("pv", seed).learner, 0, seed) for seed in SEEDS]
+    scores = [evaluate_learner(trained("pv", seed).learner, TaskConfig(), seed) for seed in SEEDS]
     assert np.mean(scores) > 4.0  # measured 9.62; all-descend 0.02, random -41.2
     assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
 
@@ -72,7 +73,7 @@ def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_beats_standin
     from pv_gait.tools.compare import evaluate_learner
 
     assert final_average("pr") > 12.0  # measured 20.16; tau 0 ends at 4.32, gamma 0 at 4.94, beta 0.5 at -18.88
-    scores = [evaluate_learner(trained("pr", seed).learner, 0, seed) for seed in SEEDS]
+    scores = [evaluate_learner(trained("pr", seed).learner, TaskConfig(), seed) for seed in SEEDS]
     assert np.mean(scores) > 6.0  # measured 12.18; all-descend 0.02, random -41.2, the worst command -50
 
 

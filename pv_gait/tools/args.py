@@ -54,6 +54,17 @@ def positive_finite(name: str, noun: str, zero: bool = False) -> Callable[[str],
     return parse
 
 
+def unit_interval(text: str) -> float:
+    """An argparse type: a probability, a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}")
+    return value
+
+
 #: A finite number > 0.
 positive_number = positive_finite("a positive number", "number")
 #: A finite number of seconds > 0.

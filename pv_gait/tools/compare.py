@@ -71,9 +71,9 @@ class Outcome:
     """Online reward of every step."""
 
 
-def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
-    """Average reward of ``policy(obs) -> action`` over ``steps`` steps, without learning."""
-    env = make_env(TaskConfig(n_irrelevant=k))
+def evaluate(policy: Any, task: TaskConfig, seed: int, steps: int = EVAL_STEPS) -> float:
+    """Average reward of ``policy(obs) -> action`` over ``steps`` steps of ``task``, without learning."""
+    env = make_env(task)
     obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed)
     total = 0.0
     for _ in range(steps):
@@ -84,24 +84,24 @@ def evaluate(policy: Any, k: int, seed: int, steps: int = EVAL_STEPS) -> float:
     return total / steps
 
 
-def evaluate_learner(learner: Any, k: int, seed: int) -> float:
+def evaluate_learner(learner: Any, task: TaskConfig, seed: int) -> float:
     """:func:`evaluate` of ``learner``'s greedy policy (learning off, no exploration)."""
     greedy = GreedyPolicy(learner)
-    return evaluate(lambda obs: greedy.act(obs.view(bool)), k, seed)
+    return evaluate(lambda obs: greedy.act(obs.view(bool)), task, seed)
 
 
 def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:
     """Run one job (in a worker process); ``evaluate_greedy=False`` skips the greedy evaluation."""
+    task = TaskConfig(n_irrelevant=job.k)
     if job.learner in OWN:
-        result = run(job.learner, job.seed, job.steps, TaskConfig(n_irrelevant=job.k),
-                     **own_configs(job.learner, dict(job.params)))
-        score = evaluate_learner(result.learner, job.k, job.seed) if evaluate_greedy else float("nan")
+        result = run(job.learner, job.seed, job.steps, task, **own_configs(job.learner, dict(job.params)))
+        score = evaluate_learner(result.learner, task, job.seed) if evaluate_greedy else float("nan")
         return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score,
                        result.rewards)
     from pv_gait.tools.peers import run_peer
 
     peer = run_peer(job.learner, dict(job.params), job.seed, job.k, job.steps)
-    score = evaluate(peer.policy, job.k, job.seed) if evaluate_greedy else float("nan")
+    score = evaluate(peer.policy, task, job.seed) if evaluate_greedy else float("nan")
     return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score, peer.rewards)
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from pv_gait.core.arms import bin_rewards, final_means, final_tripod
 from pv_gait.core.learners import PRConfig, PVConfig
 from pv_gait.core.runner import run
+from pv_gait.core.task import TaskConfig
 from pv_gait.tools.compare import TUNE_SEED_BASE, evaluate_learner
 
 #: The learners a probe can configure: their runner keyword and configuration class.
@@ -60,25 +61,26 @@ class ProbeRun:
     """Mean reward of the final policy with learning off (as `pv-gait compare`)."""
 
 
-def probe_seed(job: tuple[str, dict[str, Any], int, int]) -> ProbeRun:
+def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRun:
     """Run one seed (a process pool job)."""
-    algorithm, settings, seed, steps = job
+    algorithm, settings, seed, steps, task = job
     keyword, cls = CONFIGS[algorithm]
-    result = run(algorithm, seed, steps, **{keyword: cls(**settings)})
+    result = run(algorithm, seed, steps, task, **{keyword: cls(**settings)})
     return ProbeRun(seed, float(final_means(bin_rewards(result.rewards))), final_tripod(result),
-                    evaluate_learner(result.learner, 0, seed))
+                    evaluate_learner(result.learner, task, seed))
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
     settings = parse_settings(args.algorithm, args.set)
+    task = TaskConfig(n_irrelevant=args.k, irrelevant_rate=args.rate)
     seeds = range(TUNE_SEED_BASE, TUNE_SEED_BASE + args.seeds)
-    jobs = [(args.algorithm, settings, seed, args.steps) for seed in seeds]
+    jobs = [(args.algorithm, settings, seed, args.steps, task) for seed in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(probe_seed, jobs))
     for r in runs:
         print(f"seed {r.seed}: final {r.final:6.2f}  tripod {'yes' if r.tripod else 'no '}  greedy {r.greedy:6.2f}")
     finals, greedies = np.array([r.final for r in runs]), np.array([r.greedy for r in runs])
-    described = " ".join(args.set) or "defaults"
+    described = (" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")
     print(f"{args.algorithm} {described}, {args.steps} steps, tuning seeds {seeds.start}-{seeds.stop - 1}: "
           f"final {finals.mean():.2f} +- {finals.std():.2f}, tripod {sum(r.tripod for r in runs)}/{len(runs)}, "
           f"greedy {greedies.mean():.2f} +- {greedies.std():.2f}")
@@ -87,7 +89,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register ``probe`` on the pv-gait command line."""
-    from pv_gait.tools.args import int_at_least, positive_int
+    from pv_gait.tools.args import int_at_least, positive_int, unit_interval
 
     p = sub.add_parser("probe", help="one learner configuration on the tuning seeds: final, tripod seeds, greedy")
     p.add_argument("--algorithm", default="pr", choices=sorted(CONFIGS), help="learner (default pr)")
@@ -97,5 +99,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help=f"tuning seeds from {TUNE_SEED_BASE} (default 4)")
     p.add_argument("--steps", type=int_at_least(100, "an integer >= 100"), default=20000,
                    help="steps per run (default 20000)")
+    p.add_argument("--k", type=int_at_least(0, "an integer >= 0"), default=0,
+                   help="irrelevant features (default 0)")
+    p.add_argument("--rate", type=unit_interval, default=0.5,
+                   help="probability that an irrelevant feature is active (default 0.5)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
     p.set_defaults(func=cmd_probe)

@@ -63,6 +63,10 @@ class PRConfig:
     mu: int = 1500
     """Maximum number of rules (ten values each: 15,000 values, within pv's 23,808; the search's
     1,500 walks more seeds than 2,380: eviction is what makes it forget)."""
+    mu_per_feature: float = 0.0
+    """With > 0, the pool holds max(mu, mu_per_feature * n_features) rules (rounded up): room that
+    grows with the features a situation can hold, each of which brings its one-feature rules
+    (0: mu whatever the features)."""
     protect: int = 250
     """Steps a generated rule is safe from eviction (time to gather evidence)."""
     horizon: float = 1000.0
@@ -106,6 +110,11 @@ class PRConfig:
     where an over-general confident one is wrong survives until it is confident enough to win (on by
     default: tuning seeds 100-115, 23.74 against 22.30; docs/algorithm.md, "Keeping the rules that
     would correct the winner")."""
+    cover: int = 0
+    """At most this many one-feature rules for the executed command are made per step, drawn at
+    random among the active features that lack theirs (0: every one). With many irrelevant features
+    the one-feature rules otherwise fill every slot that comes free, and the pool turns over before
+    a rule grows confident."""
     credit_after: int = 30000
     """Steps after which the credit modes above apply; until then only the executed action's winner
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
@@ -119,10 +128,12 @@ class PRConfig:
             "delta must be >= 0": self.delta >= 0.0,
             "tau must be an integer >= 0": isinstance(self.tau, int) and self.tau >= 0,
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
+            "mu_per_feature must be finite and >= 0": math.isfinite(self.mu_per_feature) and self.mu_per_feature >= 0,
             "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
             "horizon must be > 0": self.horizon > 0,
             "horizon_growth must be >= 0": self.horizon_growth >= 0.0,
             "credit_after must be an integer >= 0": isinstance(self.credit_after, int) and self.credit_after >= 0,
+            "cover must be an integer >= 0": isinstance(self.cover, int) and self.cover >= 0,
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
         })
 
@@ -223,14 +234,14 @@ class PartialRuleLearner:
         if n_features < 1 or not 1 <= n_legs <= 62:
             raise ValueError("n_features must be positive and n_legs in [1, 62]")
         n_initial = 1 + (2 * n_legs if config.leg_rules else 0)
-        if config.mu < n_initial + n_features:
-            raise ValueError(f"mu = {config.mu} cannot hold the initial rules and one situation's; "
+        mu = self.capacity = max(config.mu, math.ceil(config.mu_per_feature * n_features))  # rule slots
+        if mu < n_initial + n_features:
+            raise ValueError(f"mu = {mu} cannot hold the initial rules and one situation's; "
                              f"use mu >= {n_initial + n_features}")
         self.n_features, self.n_legs, self.rng, self.config = n_features, n_legs, rng, config
         self.n_actions = 1 << n_legs
         self._all_legs = self.n_actions - 1
         self._c_table = confidence_table(config.beta, config.eta)
-        mu = config.mu
         self.view = np.zeros((mu, n_features), dtype=bool)
         self._view_f = np.zeros((mu, n_features), dtype=np.float32)
         self.support = np.ones((mu, n_features), dtype=bool)  # features present at every update so far
@@ -274,9 +285,10 @@ class PartialRuleLearner:
     @property
     def values_stored(self) -> int:
         """Ten learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, the support
-        mask, wins, last win, creation step): 10 * mu, and 11 * mu with ``credit_vetoes`` (r). As in
-        the paper's accounting for views, the rules' features and commands are not counted."""
-        return (11 if self.config.credit_vetoes else 10) * self.config.mu
+        mask, wins, last win, creation step): 10 * mu, and 11 * mu with ``credit_vetoes`` (r), mu the
+        slots (:attr:`capacity`). As in the paper's accounting for views, the rules' features and
+        commands are not counted."""
+        return (11 if self.config.credit_vetoes else 10) * self.capacity
 
     def rule(self, slot: int) -> tuple[tuple[int, ...], dict[int, bool]]:
         """(feature indices, {leg: steps?}) of the rule in ``slot``."""
@@ -518,7 +530,12 @@ class PartialRuleLearner:
             self.last_win[w] = self.steps
 
         # (Rules of the executed command) every active feature gets its rule for command a.
-        for f in np.flatnonzero(features).tolist():
+        covered = np.flatnonzero(features).tolist()
+        if cfg.cover:
+            missing = [f for f in covered if (self._one_hot_keys[f], self._all_legs, a) not in self._keys]
+            if cfg.cover < len(missing):  # no draw otherwise: runs that can cover every feature stay the same
+                covered = sorted(self.rng.choice(missing, cfg.cover, replace=False).tolist())
+        for f in covered:
             if (self._one_hot_keys[f], self._all_legs, a) not in self._keys:
                 self._add(self._one_hot[f], self._all_legs, a)
         active = self.active(features)

@@ -1,0 +1,64 @@
+"""The size of a `pr` learner's rule pool and what fills it: the slots that grow with the features
+(mu_per_feature) and the one-feature rules made per step (cover)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
+
+
+@pytest.mark.parametrize(
+    "mu, per_feature, n_features, slots",
+    [
+        (1500, 0.0, 124, 1500),  # fixed whatever the features
+        (1500, 62.5, 24, 1500),  # mu where mu_per_feature * n_features is smaller or equal
+        (1500, 62.5, 30, 1875),
+        (1500, 62.5, 124, 7750),
+        (40, 2.5, 21, 53),  # 52.5 rounded up
+    ],
+)
+def test_the_pool_holds_mu_or_mu_per_feature_slots_per_feature(mu, per_feature, n_features, slots) -> None:
+    learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(mu=mu, mu_per_feature=per_feature))
+    assert learner.capacity == slots and learner.q.shape == learner.view.shape[:1] == (slots,)
+    assert learner.values_stored == 10 * slots
+
+
+def test_a_pool_too_small_for_one_situation_names_its_size() -> None:
+    with pytest.raises(ValueError, match="mu = 20 cannot hold"):
+        PartialRuleLearner(30, 2, np.random.default_rng(0), PRConfig(mu=10, mu_per_feature=2.0 / 3.0))
+    with pytest.raises(ValueError, match="mu_per_feature must be finite and >= 0"):
+        PRConfig(mu_per_feature=float("nan"))
+
+
+def one_feature_rules(learner: PartialRuleLearner, action: int) -> set[int]:
+    """Features whose one-feature rule for ``action`` is in the pool."""
+    return {f for f in range(learner.n_features) if (learner._one_hot_keys[f], learner._all_legs, action) in learner._keys}
+
+
+@pytest.mark.parametrize("cover", [0, 3, 8])
+def test_cover_bounds_the_one_feature_rules_made_per_step(cover: int) -> None:
+    features = np.zeros(10, dtype=bool)
+    features[[0, 2, 3, 5, 7, 9]] = True
+    learner = PartialRuleLearner(10, 2, np.random.default_rng(4), PRConfig(tau=0, cover=cover))
+    learner.learn(features, 1, 1.0, features)
+    made = one_feature_rules(learner, 1)
+    assert made <= set(np.flatnonzero(features)) and len(made) == (6 if cover in (0, 8) else 3)
+    learner.learn(features, 1, 1.0, features)  # the next step covers those still missing
+    assert one_feature_rules(learner, 1) == set(np.flatnonzero(features))
+
+
+def test_cover_draws_only_when_more_rules_are_missing_than_it_allows() -> None:
+    """With room for every missing rule the run is the one without ``cover``, to the bit (the
+    reported runs at K = 0 need 12 at most); with less, the rules made vary with the seed."""
+    features = np.zeros(10, dtype=bool)
+    features[[0, 2, 3, 5, 7, 9]] = True
+    runs = {}
+    for cover, seed in [(0, 0), (6, 0), (2, 0), (2, 1), (2, 2)]:
+        learner = PartialRuleLearner(10, 2, np.random.default_rng(seed), PRConfig(tau=0, cover=cover))
+        learner.learn(features, 1, 1.0, features)
+        runs[cover, seed] = (frozenset(one_feature_rules(learner, 1)), learner.rng.random())
+    assert runs[0, 0] == runs[6, 0]
+    assert runs[2, 0][1] != runs[0, 0][1]  # a draw was taken
+    assert len({runs[2, s][0] for s in range(3)}) > 1 and all(len(runs[2, s][0]) == 2 for s in range(3))
