@@ -138,6 +138,15 @@ class PRConfig:
         })
 
 
+def pack_features(masks: np.ndarray) -> np.ndarray:
+    """Boolean feature masks (..., n) as (..., ceil(n / 64)) words of 64 features, the padding bits 0."""
+    packed = np.packbits(masks, axis=-1)
+    pad = -packed.shape[-1] % 8
+    if pad:
+        packed = np.concatenate([packed, np.zeros(packed.shape[:-1] + (pad,), dtype=np.uint8)], axis=-1)
+    return packed.view(np.uint64)
+
+
 def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: int) -> int | None:
     """An action that agrees with command (care, val) and with none of ``clauses``, or None.
 
@@ -243,9 +252,10 @@ class PartialRuleLearner:
         self._all_legs = self.n_actions - 1
         self._c_table = confidence_table(config.beta, config.eta)
         self.view = np.zeros((mu, n_features), dtype=bool)
-        self._view_f = np.zeros((mu, n_features), dtype=np.float32)
         self.support = np.ones((mu, n_features), dtype=bool)  # features present at every update so far
-        self._support_f = np.ones((mu, n_features), dtype=np.float32)
+        # The same masks packed 64 features to a word: a situation holds a mask when no mask bit falls
+        # outside the situation's, a few word operations per rule instead of one per feature.
+        self._view_bits, self._support_bits = pack_features(self.view), pack_features(self.support)
         self.care = np.zeros(mu, dtype=np.int64)  # legs the command names (bit j: leg j)
         self.val = np.zeros(mu, dtype=np.int64)  # their orders (bit j set: step)
         self.in_use = np.zeros(mu, dtype=bool)
@@ -308,10 +318,11 @@ class PartialRuleLearner:
         if self.in_use.all() and not self._evict():
             return None
         slot = int(np.argmin(self.in_use))  # the first free slot
-        self.view[slot], self._view_f[slot] = view, view
+        self.view[slot], self._view_bits[slot] = view, pack_features(view)
         # Untested: the support holds every feature (no situation has them all) until the first update.
         # The empty rule's is empty: it stands for "nothing known" in every situation.
-        self.support[slot] = self._support_f[slot] = slot != 0
+        self.support[slot] = slot != 0
+        self._support_bits[slot] = pack_features(self.support[slot])
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
         self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = self.r[slot] = 0.0
@@ -332,7 +343,7 @@ class PartialRuleLearner:
         slot = int(slots[np.argmin(useful)])
         del self._keys[self._key(self.view[slot], self.care[slot], self.val[slot])]
         self.in_use[slot] = False
-        self.view[slot], self._view_f[slot] = False, 0.0
+        self.view[slot], self._view_bits[slot] = False, 0
         self._version += 1
         self.rules_removed += 1
         return True
@@ -344,12 +355,12 @@ class PartialRuleLearner:
     # -- the rules of a situation ----------------------------------------------
     def active(self, features: np.ndarray) -> np.ndarray:
         """Slots of the active rules: those whose view's features are all present."""
-        return self._held(self._view_f, features)
+        return self._held(self._view_bits, features)
 
-    def _held(self, masks_f: np.ndarray, features: np.ndarray) -> np.ndarray:
-        """Slots in use whose feature mask (a row of ``masks_f``) the situation holds entirely."""
-        missing = masks_f @ (~features).astype(np.float32)
-        return np.flatnonzero(self.in_use & (missing == 0))
+    def _held(self, mask_bits: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """Slots in use whose feature mask (a row of ``mask_bits``, packed) the situation holds entirely."""
+        missing = (mask_bits & ~pack_features(features)).any(axis=1)
+        return np.flatnonzero(self.in_use & ~missing)
 
     def confidence(self, slots: np.ndarray) -> np.ndarray:
         """c = min(beta, f(i)) of the rules in ``slots`` (the seed paper's function)."""
@@ -372,7 +383,7 @@ class PartialRuleLearner:
         """Slots of the rules that compete in a situation: the active ones, and with
         ``tested_situations`` only those whose support the situation holds (the support contains the
         view, so such a rule is active)."""
-        return self._held(self._support_f if self.config.tested_situations else self._view_f, features)
+        return self._held(self._support_bits if self.config.tested_situations else self._view_bits, features)
 
     def ranking(self, features: np.ndarray) -> np.ndarray:
         """Competing rules in relevance order down to the empty rule (those after it claim nothing).
@@ -582,7 +593,7 @@ class PartialRuleLearner:
     def _tested_in(self, rules: np.ndarray, features: np.ndarray) -> None:
         """Narrow the support of ``rules`` to the features of a situation they were updated in."""
         self.support[rules] &= features
-        self._support_f[rules] = self.support[rules]
+        self._support_bits[rules] &= pack_features(features)
         self._version += 1
 
     def _generate(self, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float) -> None:
