@@ -94,3 +94,29 @@ def test_sensors_experiment_runs_pr_with_each_irrelevant_setting():
              for arm in experiment_arms("sensors")}
     assert tasks == {"pr_k0": ("pr", 0, 0.5), "pr_k6": ("pr", 6, 0.5), "pr_k100": ("pr", 100, 0.5),
                      "pr_k6_rate0.1": ("pr", 6, 0.1), "pr_k6_rate0.9": ("pr", 6, 0.9)}
+
+
+def test_update_reruns_named_experiments_and_keeps_the_others(tmp_path, capsys):
+    args = ["--seeds", "2", "--steps", "1000", "--jobs", "2", "--out", str(tmp_path), "--quiet"]
+    assert main(["experiment", "fig4", "fig6", *args]) == 0
+    first = json.loads((tmp_path / "summary.json").read_text())
+    rows = list(csv.reader((tmp_path / "curves.csv").open()))
+    assert main(["experiment", "fig5", "fig4", "--update", *args]) == 0
+    second = json.loads((tmp_path / "summary.json").read_text())
+    assert list(second["experiments"]) == ["fig4", "fig5", "fig6"]  # the figures' order
+    assert second["experiments"]["fig6"] == first["experiments"]["fig6"]  # kept
+    untimed = lambda arms: {label: {k: v for k, v in s.items() if k != "steps_per_second"} for label, s in arms.items()}
+    assert untimed(second["experiments"]["fig4"]) == untimed(first["experiments"]["fig4"])  # re-run: the same numbers
+    assert [r["experiments"] for r in second["runs"]] == [["fig4", "fig6"], ["fig5", "fig4"]]
+    new_rows = list(csv.reader((tmp_path / "curves.csv").open()))
+    assert sorted(r for r in new_rows if r[0] != "fig5") == sorted(rows)  # fig4 rows replaced by equal ones, fig6 kept
+    assert {r[1] for r in new_rows if r[0] == "fig5"} == {"pv", "pr", "qlearning"}
+    assert "## fig6" in (tmp_path / "summary.md").read_text()
+    capsys.readouterr()
+    assert main(["experiment", "fig5", "--update", *args[:3], "1100", *args[4:]]) == 2  # other steps
+    assert "was made with 2 seeds and 1000 steps, not 2 and 1100" in capsys.readouterr().err
+    assert main(["experiment", "fig5", "--update", *args[:-2], str(tmp_path / "none"), "--quiet"]) == 2
+    assert "--update needs the summary.json and curves.csv of an earlier run" in capsys.readouterr().err
+    assert main(["experiment", "physics", "fig5", *args]) == 2
+    assert "physics runs alone" in capsys.readouterr().err
+    assert json.loads((tmp_path / "summary.json").read_text()) == second  # refused runs write nothing

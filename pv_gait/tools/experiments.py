@@ -84,12 +84,14 @@ def summarise(runs: list[ArmRun], horizon: int) -> dict[str, dict[str, Any]]:
     return out
 
 
-def write_curves(runs: list[ArmRun], path: Path, window: int) -> None:
-    """curves.csv: per experiment, arm and window, mean and 95% CI across seeds."""
+def write_curves(runs: list[ArmRun], path: Path, window: int, kept: "list[list[str]] | None" = None) -> None:
+    """curves.csv: per experiment, arm and window, mean and 95% CI across seeds (after the ``kept``
+    rows of other experiments)."""
     per = window // BIN
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["experiment", "algorithm", "step", "mean", "ci95_low", "ci95_high", "n_seeds"])
+        writer.writerows(kept or [])
         keys = dict.fromkeys((r.experiment, r.label) for r in runs)
         for experiment, label in keys:
             curves = np.stack([r.binned for r in runs if r.experiment == experiment and r.label == label])
@@ -184,12 +186,41 @@ def _markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Path, progress: bool = True) -> dict[str, Any]:
-    """Run the named experiments and write every output file into ``out``."""
+def kept_results(out: Path, names: list[str], seeds: int, steps: int) -> tuple[dict[str, Any], list[list[str]]]:
+    """(summary.json, curves.csv rows) of the experiments in ``out`` that are not in ``names``: what
+    ``--update`` keeps. ValueError naming the file when it is missing, unreadable or made with other
+    seeds or steps (its figures would not be comparable with the new ones)."""
+    path = out / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+        with (out / "curves.csv").open(newline="") as fh:
+            rows = list(csv.reader(fh))[1:]
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--update needs the summary.json and curves.csv of an earlier run in {out}: {exc}") from None
+    if not (isinstance(summary, dict) and isinstance(summary.get("experiments"), dict)
+            and isinstance(summary.get("parameters"), dict)):
+        raise ValueError(f"--update: {path} has no experiments and parameters")
+    made_with = (summary.get("seeds"), summary.get("steps"))
+    if made_with != (seeds, steps):
+        raise ValueError(f"--update: {path} was made with {made_with[0]} seeds and {made_with[1]} steps, "
+                         f"not {seeds} and {steps}")
+    summary.setdefault("runs", [{"experiments": list(summary["experiments"]),
+                                 "wall_clock_seconds": summary.get("wall_clock_seconds")}])
+    for name in names:
+        summary["experiments"].pop(name, None)
+        summary["parameters"].pop(name, None)
+    return summary, [row for row in rows if row and row[0] not in names]
+
+
+def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Path, progress: bool = True,
+                    update: bool = False) -> dict[str, Any]:
+    """Run the named experiments and write every output file into ``out``; with ``update``, the other
+    experiments of the summary.json and curves.csv already in ``out`` are kept (and their figures)."""
     from tqdm import tqdm
 
     if steps < 10 * BIN:
         raise ValueError(f"--steps must be at least {10 * BIN}")
+    kept, kept_rows = kept_results(out, names, seeds, steps) if update else ({}, [])
     out.mkdir(parents=True, exist_ok=True)
     figures = [n for n in names if n != "memory"]
     wanted = [(name, arm, seed) for name in figures for arm in experiment_arms(name) for seed in range(seeds)]
@@ -208,11 +239,14 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
                     label=arm.label)
             for name, arm, seed in wanted]
     window = max(BIN, (steps // 50) // BIN * BIN)
-    summary: dict[str, Any] = {"seeds": seeds, "steps": steps, "experiments": {}, "memory": None,
-                               "parameters": {}, "versions": software_versions(),
-                               "wall_clock_seconds": round(time.perf_counter() - started, 1)}
-    if runs:
-        write_curves(runs, out / "curves.csv", window)
+    seconds = round(time.perf_counter() - started, 1)
+    summary: dict[str, Any] = {"seeds": seeds, "steps": steps, "experiments": dict(kept.get("experiments", {})),
+                               "memory": kept.get("memory"), "parameters": dict(kept.get("parameters", {})),
+                               "versions": software_versions(), "wall_clock_seconds": seconds}
+    if update:  # which experiments each run made, and its wall clock
+        summary["runs"] = [*kept["runs"], {"experiments": names, "wall_clock_seconds": seconds}]
+    if runs or kept_rows:
+        write_curves(runs, out / "curves.csv", window, kept_rows)
     for name in figures:
         mine = [r for r in runs if r.experiment == name]
         summary["experiments"][name] = summarise(mine, steps)
@@ -225,6 +259,8 @@ def run_experiments(names: list[str], seeds: int, steps: int, jobs: int, out: Pa
         plot_experiment(name, mine, steps, out / f"{name}.png", window)
     if "memory" in names:
         summary["memory"] = memory_table()
+    for key in ("experiments", "parameters"):  # the figures' order, whichever run made them
+        summary[key] = {n: summary[key][n] for n in sorted(summary[key], key=_experiment_order)}
     summary["seed_list"] = list(range(seeds))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "summary.md").write_text(_markdown(summary))
@@ -235,8 +271,14 @@ EXPERIMENTS = ("fig4", "fig5", "fig6", "sensors", "memory")
 DEFAULT_STEPS = 50000
 
 
+def _experiment_order(name: str) -> int:
+    return EXPERIMENTS.index(name) if name in EXPERIMENTS else len(EXPERIMENTS)
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     """``pv-gait experiment``."""
+    if args.more and args.name not in EXPERIMENTS:
+        raise ValueError(f"{args.name} runs alone; only experiments among {', '.join(EXPERIMENTS)} go together")
     if args.name == "physics":
         from pv_gait.tools.physics import run_physics
 
@@ -261,8 +303,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"wrote {out}/ (scaling.json, scaling.md, reward_vs_k.png, cost_vs_k.png, reward_vs_mu.png) "
               f"in {summary['wall_clock_seconds']} s")
         return 0
-    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
-    summary = run_experiments(names, args.seeds, args.steps, args.jobs, Path(args.out), progress=not args.quiet)
+    names = list(EXPERIMENTS) if args.name == "all" else [args.name, *args.more]
+    unknown = [n for n in args.more if n not in EXPERIMENTS]
+    if unknown:
+        raise ValueError(f"only experiments among {', '.join(EXPERIMENTS)} go together, not {', '.join(unknown)}")
+    summary = run_experiments(list(dict.fromkeys(names)), args.seeds, args.steps, args.jobs, Path(args.out),
+                              progress=not args.quiet, update=args.update)
     print((Path(args.out) / "summary.md").read_text())
     print(f"wrote {args.out}/ (curves.csv, summary.json, summary.md"
           + "".join(f", {n}.png" for n in names if n != "memory") + f") in {summary['wall_clock_seconds']} s")
@@ -278,6 +324,11 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
                    help="sensors: pr with K = 0, 6, 100 irrelevant features and rates 0.1/0.9 at K = 6; "
                         "physics: PV through ROS on the MuJoCo hexapod vs the kinematic one, and transfer; "
                         "warmstart: PV warmed up on a recorded bag vs from scratch")
+    p.add_argument("more", nargs="*", metavar="experiment",
+                   help="further experiments of fig4, fig5, fig6, sensors, memory to run in the same pool")
+    p.add_argument("--update", action="store_true",
+                   help="keep the other experiments of the summary.json and curves.csv in --out (same seeds and "
+                        "steps): re-run some figures of an earlier run")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per algorithm (default 20)")
     p.add_argument("--steps", type=positive_int, default=DEFAULT_STEPS, help=f"horizon in steps (default {DEFAULT_STEPS})")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel processes (default 2)")
