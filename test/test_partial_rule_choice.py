@@ -111,7 +111,7 @@ def test_rules_that_tie_in_rank_are_joined_in_slot_order_however_many() -> None:
     """Twenty agreeing rules tie in rank: the first pair joined is the first two of them by slot, also
     where numpy's default sort (not stable beyond 16 elements) would pick others."""
     n = 31
-    learner = PartialRuleLearner(n, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=100))
+    learner = PartialRuleLearner(n, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=100, cover=0))
     features, nothing_known = np.arange(n) < 30, np.arange(n) == 30
     learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11) ... (f29, 11), in slots 1 ... 30
     assert learner.rule(11) == ((10,), {0: True, 1: True}) and learner.n_rules == 31

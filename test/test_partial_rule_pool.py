@@ -1,5 +1,5 @@
 """The size of a `pr` learner's rule pool and what fills it: the slots that grow with the features
-(mu_per_feature) and the one-feature rules made per step (cover)."""
+(mu_features) and the one-feature rules made per step (cover)."""
 
 from __future__ import annotations
 
@@ -10,26 +10,27 @@ from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
 
 
 @pytest.mark.parametrize(
-    "mu, per_feature, n_features, slots",
+    "mu, mu_features, n_features, slots",
     [
-        (1500, 0.0, 124, 1500),  # fixed whatever the features
-        (1500, 62.5, 24, 1500),  # mu where mu_per_feature * n_features is smaller or equal
-        (1500, 62.5, 30, 1875),
-        (1500, 62.5, 124, 7750),
-        (40, 2.5, 21, 53),  # 52.5 rounded up
+        (1500, 0, 124, 1500),  # fixed whatever the features
+        (1500, 24, 24, 1500),  # mu at the features it is sized for
+        (300, 24, 10, 300),  # ... and with fewer
+        (1500, 24, 30, 1875),
+        (1500, 24, 124, 7750),
+        (40, 16, 21, 53),  # 52.5 rounded up
     ],
 )
-def test_the_pool_holds_mu_or_mu_per_feature_slots_per_feature(mu, per_feature, n_features, slots) -> None:
-    learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(mu=mu, mu_per_feature=per_feature))
+def test_the_pool_grows_with_the_features_beyond_those_mu_is_sized_for(mu, mu_features, n_features, slots) -> None:
+    learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(mu=mu, mu_features=mu_features))
     assert learner.capacity == slots and learner.q.shape == learner.view.shape[:1] == (slots,)
     assert learner.values_stored == 10 * slots
 
 
 def test_a_pool_too_small_for_one_situation_names_its_size() -> None:
     with pytest.raises(ValueError, match="mu = 20 cannot hold"):
-        PartialRuleLearner(30, 2, np.random.default_rng(0), PRConfig(mu=10, mu_per_feature=2.0 / 3.0))
-    with pytest.raises(ValueError, match="mu_per_feature must be finite and >= 0"):
-        PRConfig(mu_per_feature=float("nan"))
+        PartialRuleLearner(30, 2, np.random.default_rng(0), PRConfig(mu=10, mu_features=15))
+    with pytest.raises(ValueError, match="mu_features must be an integer >= 0"):
+        PRConfig(mu_features=-1)
 
 
 def one_feature_rules(learner: PartialRuleLearner, action: int) -> set[int]:

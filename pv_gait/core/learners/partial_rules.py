@@ -63,10 +63,12 @@ class PRConfig:
     mu: int = 1500
     """Maximum number of rules (ten values each: 15,000 values, within pv's 23,808; the search's
     1,500 walks more seeds than 2,380: eviction is what makes it forget)."""
-    mu_per_feature: float = 0.0
-    """With > 0, the pool holds max(mu, mu_per_feature * n_features) rules (rounded up): room that
-    grows with the features a situation can hold, each of which brings its one-feature rules
-    (0: mu whatever the features)."""
+    mu_features: int = 24
+    """The number of features mu is sized for: with more, the pool grows in proportion, to
+    ceil(mu * n_features / mu_features) slots, since each feature brings its one-feature rules
+    (0, or as many features or fewer: mu). 24, the hexapod's features without irrelevant ones, keeps
+    its slots per feature at K = 0 (1,500 / 24) with irrelevant features: 1,875 slots at K = 6,
+    7,750 at K = 100 (docs/algorithm.md, "Many irrelevant features")."""
     protect: int = 250
     """Steps a generated rule is safe from eviction (time to gather evidence)."""
     horizon: float = 1000.0
@@ -110,11 +112,12 @@ class PRConfig:
     where an over-general confident one is wrong survives until it is confident enough to win (on by
     default: tuning seeds 100-115, 23.74 against 22.30; docs/algorithm.md, "Keeping the rules that
     would correct the winner")."""
-    cover: int = 0
+    cover: int = 12
     """At most this many one-feature rules for the executed command are made per step, drawn at
     random among the active features that lack theirs (0: every one). With many irrelevant features
     the one-feature rules otherwise fill every slot that comes free, and the pool turns over before
-    a rule grows confident."""
+    a rule grows confident. 12 is the number of features active in every situation of the hexapod
+    without irrelevant ones (two per leg), so K = 0 is unchanged."""
     credit_after: int = 30000
     """Steps after which the credit modes above apply; until then only the executed action's winner
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
@@ -128,7 +131,7 @@ class PRConfig:
             "delta must be >= 0": self.delta >= 0.0,
             "tau must be an integer >= 0": isinstance(self.tau, int) and self.tau >= 0,
             "mu must be an integer >= 1": isinstance(self.mu, int) and self.mu >= 1,
-            "mu_per_feature must be finite and >= 0": math.isfinite(self.mu_per_feature) and self.mu_per_feature >= 0,
+            "mu_features must be an integer >= 0": isinstance(self.mu_features, int) and self.mu_features >= 0,
             "protect must be an integer >= 0": isinstance(self.protect, int) and self.protect >= 0,
             "horizon must be > 0": self.horizon > 0,
             "horizon_growth must be >= 0": self.horizon_growth >= 0.0,
@@ -243,7 +246,9 @@ class PartialRuleLearner:
         if n_features < 1 or not 1 <= n_legs <= 62:
             raise ValueError("n_features must be positive and n_legs in [1, 62]")
         n_initial = 1 + (2 * n_legs if config.leg_rules else 0)
-        mu = self.capacity = max(config.mu, math.ceil(config.mu_per_feature * n_features))  # rule slots
+        mu = self.capacity = config.mu  # rule slots
+        if 0 < config.mu_features < n_features:
+            mu = self.capacity = -(-config.mu * n_features // config.mu_features)  # rounded up, exactly
         if mu < n_initial + n_features:
             raise ValueError(f"mu = {mu} cannot hold the initial rules and one situation's; "
                              f"use mu >= {n_initial + n_features}")
