@@ -3,6 +3,8 @@ and the pinned run of the paper's `pv`, which `pr` must not move."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -398,3 +400,17 @@ def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(corr
         assert learner.wins[specific] == 1.0 and learner.last_win[specific] == learner.steps
     else:
         assert learner.wins[specific] == 0.0 and learner.last_win[specific] == 7
+
+
+def test_a_rule_is_credited_once_per_step_however_many_credits_name_it() -> None:
+    """With ``leg_rules`` a rule can decide an action and correct the winner in the same step: its
+    usefulness gains 1, not 2; the next step it gains again."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(tau=0))
+    slot = learner._add(np.array([True, False, False]), 0b11, 0b01)
+    learner.steps += 1
+    learner._credit(np.array([slot]))
+    learner._credit(np.array([slot, 0]))
+    assert learner.wins[slot] == 1.0 and learner.wins[0] == 1.0 and learner.last_win[slot] == learner.steps
+    learner.steps += 1
+    learner._credit(np.array([slot]))
+    assert learner.wins[slot] == pytest.approx(1.0 + math.exp(-1.0 / learner.config.horizon))

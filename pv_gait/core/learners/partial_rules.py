@@ -567,7 +567,9 @@ class PartialRuleLearner:
             self._generate(agree, q_old, c_old, target)
 
     def _credit(self, rules: np.ndarray) -> None:
-        """Count this step as a use of ``rules``: their decayed usefulness gains 1."""
+        """Count this step as a use of ``rules``: their decayed usefulness gains 1, once per step
+        (with ``leg_rules`` a rule can both decide an action and correct the winner)."""
+        rules = rules[self.last_win[rules] < self.steps]
         decay = np.exp(-(self.steps - self.last_win[rules]) / self._horizon())
         self.wins[rules] = self.wins[rules] * decay + 1.0
         self.last_win[rules] = self.steps
