@@ -303,12 +303,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"wrote {out}/ (scaling.json, scaling.md, reward_vs_k.png, cost_vs_k.png, reward_vs_mu.png) "
               f"in {summary['wall_clock_seconds']} s")
         return 0
-    names = list(EXPERIMENTS) if args.name == "all" else [args.name, *args.more]
+    names = list(EXPERIMENTS) if args.name == "all" else list(dict.fromkeys([args.name, *args.more]))
     unknown = [n for n in args.more if n not in EXPERIMENTS]
     if unknown:
         raise ValueError(f"only experiments among {', '.join(EXPERIMENTS)} go together, not {', '.join(unknown)}")
-    summary = run_experiments(list(dict.fromkeys(names)), args.seeds, args.steps, args.jobs, Path(args.out),
-                              progress=not args.quiet, update=args.update)
+    summary = run_experiments(names, args.seeds, args.steps, args.jobs, Path(args.out), progress=not args.quiet,
+                              update=args.update)
     print((Path(args.out) / "summary.md").read_text())
     print(f"wrote {args.out}/ (curves.csv, summary.json, summary.md"
           + "".join(f", {n}.png" for n in names if n != "memory") + f") in {summary['wall_clock_seconds']} s")

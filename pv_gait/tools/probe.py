@@ -89,7 +89,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register ``probe`` on the pv-gait command line."""
-    from pv_gait.tools.args import int_at_least, positive_int, unit_interval
+    from pv_gait.tools.args import int_at_least, nonnegative_int, positive_int, unit_interval
 
     p = sub.add_parser("probe", help="one learner configuration on the tuning seeds: final, tripod seeds, greedy")
     p.add_argument("--algorithm", default="pr", choices=sorted(CONFIGS), help="learner (default pr)")
@@ -99,7 +99,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help=f"tuning seeds from {TUNE_SEED_BASE} (default 4)")
     p.add_argument("--steps", type=int_at_least(100, "an integer >= 100"), default=20000,
                    help="steps per run (default 20000)")
-    p.add_argument("--k", type=int_at_least(0, "an integer >= 0"), default=0,
+    p.add_argument("--k", type=nonnegative_int, default=0,
                    help="irrelevant features (default 0)")
     p.add_argument("--rate", type=unit_interval, default=0.5,
                    help="probability that an irrelevant feature is active (default 0.5)")
