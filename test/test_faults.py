@@ -52,8 +52,9 @@ def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_on
     assert tried == rejected == 3 * len(adversarial_inputs(1000)) and acted == 0
     lost = [int(m) for m in re.findall(r"learner killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out)]
     assert len(lost) == 2 and all(0 <= n <= 200 for n in lost)
-    others = re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out)
-    assert [n for _, n in others] == ["0", "0", "0"]
+    others = dict(re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out))
+    assert others["feature_detector"] == others["recorder"] == "0"
+    assert others["hexapod_sim"] in ("0", "1")  # the step it was reporting may not reach the learner (IN_FLIGHT)
     assert "(every step: the restarted recorder was handed what it missed)" in out
     assert "result: every claim holds" in out
 

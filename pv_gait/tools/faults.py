@@ -17,8 +17,9 @@ policy) and, from inside the watcher:
 
 The summary: faults injected and survived, inputs tried and rejected, and the
 learned transitions lost per fault against what the checkpoint interval
-allows (a learner kill loses at most ``checkpoint_every``; any other fault
-loses nothing). Exit status 0 only if every claim holds.
+allows (a learner kill loses at most ``checkpoint_every``, a robot kill at
+most the step it was reporting, ``IN_FLIGHT``; any other fault loses nothing).
+Exit status 0 only if every claim holds.
 """
 
 from __future__ import annotations
@@ -45,6 +46,13 @@ RECOVERY_STEPS = 200
 KILL_SPACING = 300
 #: Nodes killed in turn, the learner twice.
 KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner")
+#: Transitions a robot kill may cost: the step whose reports it was publishing. The campaign
+#: kills the robot the moment the watcher sees a step's odometry; a reliable writer killed
+#: then cannot re-send a sample that one reader missed, so the watcher and the recorder may
+#: hold step k while the learner never got it (seen once in CI, 2026-12-18: step 2266 in
+#: the bag without the learner's answer). The restarted robot starts a new episode, so k
+#: cannot come back.
+IN_FLIGHT = {"hexapod_sim": 1}
 
 
 def adversarial_inputs(step: int, n_irrelevant: int = 0) -> list[tuple[str, Any]]:
@@ -274,7 +282,7 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
     allowed_total = 0
     resumed = [int(m) for m in re.findall(r"resumed from .*: (\d+) transitions learned before", learner_log)]
     for f in campaign.faults:
-        allowed = args.checkpoint_every if f.node == "learner" else 0
+        allowed = args.checkpoint_every if f.node == "learner" else IN_FLIGHT.get(f.node, 0)
         allowed_total += allowed
         lost = f.lost(log)
         within = lost is not None and 0 <= lost <= allowed
@@ -291,8 +299,9 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
     for node in sorted(expected):
         print(f"  {node:>16}: tried {expected[node]}, rejected {rejected.get(node, 0)}")
         ok &= rejected.get(node, 0) == expected[node]
-    print(f"steps lost: {final_gap} learned transitions in all; allowed by the checkpoint interval: {allowed_total} "
-          f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}); "
+    print(f"steps lost: {final_gap} learned transitions in all; allowed: {allowed_total} "
+          f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}, robot kills' steps in flight "
+          f"{allowed_total - KILL_ORDER.count('learner') * args.checkpoint_every}); "
           f"{'ok' if final_gap <= allowed_total else 'EXCEEDED'}")
     ok &= final_gap <= allowed_total
     recorded: set[int] = set()
