@@ -27,6 +27,8 @@ def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
     assert rows[(2, "qlearning")]["memory"]["values"] == 2 ** 14 * 64
     # greedy after 2,000 steps, 2 seeds: measured -4.41; random commands score -41, the worst command -50
     assert pv["greedy_mean"] > -20.0 and pv["seconds_median"] > 0
+    assert np.isfinite(pv["plain_greedy_mean"])  # the greedy policy without the loop guard, its ablation
+    assert "| learner | setting | online final | greedy | plain greedy |" in (tmp_path / "c.md").read_text()
     assert (tmp_path / "plots" / "compare_k0.png").stat().st_size > 0 and (tmp_path / "plots" / "compare_k2.png").exists()
     assert "| pv | paper |" in (tmp_path / "c.md").read_text()
     assert "![curves](plots/compare_k0.png)" in (tmp_path / "c.md").read_text()  # relative to the markdown
@@ -46,8 +48,12 @@ def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer):
     assert result.rewards.shape == (300,) and np.all(np.isfinite(result.rewards))
     assert set(np.unique(result.rewards)) - {-50.0} and result.rewards.min() >= -50.0  # real env rewards
     assert result.memory["values"] > 0 and result.seconds > 0
-    action = result.policy(np.zeros(26, dtype=np.int8))
+    action = result.policy(np.zeros(26, dtype=np.int8), ())
     assert isinstance(action, int) and 0 <= action < 64
+    # the loop guard's exclusions: its next best, then the one after
+    second = result.policy(np.zeros(26, dtype=np.int8), (action,))
+    third = result.policy(np.zeros(26, dtype=np.int8), (action, second))
+    assert len({action, second, third}) == 3 and 0 <= min(second, third) and max(second, third) < 64
 
 
 def test_run_peer_rejects_unknown_names():

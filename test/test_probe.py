@@ -38,7 +38,8 @@ def test_a_probe_runs_the_tuning_seeds_and_summarises_them(capsys):
     assert lines[0].startswith("seed 100: final") and lines[1].startswith("seed 101: final")
     assert lines[2].startswith("pr tau=0, 300 steps, tuning seeds 100-101: final ")
     run = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig()))
-    assert lines[0] == f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}"
+    assert lines[0] == (f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}  "
+                        f"(without the loop guard {run.plain_greedy:6.2f})")
     assert probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig())) == run  # the same seed, the same numbers
     assert main(["probe", "--set", "tau=two"]) == 2
 
@@ -48,7 +49,8 @@ def test_a_probe_runs_the_task_with_irrelevant_features(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].startswith("pr defaults, K = 3 at rate 0.2, 300 steps, tuning seeds 100-100: final ")
     run = probe_seed(("pr", {}, 100, 300, TaskConfig(n_irrelevant=3, irrelevant_rate=0.2)))
-    assert lines[0] == f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}"
+    assert lines[0] == (f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}  "
+                        f"(without the loop guard {run.plain_greedy:6.2f})")
     assert run != probe_seed(("pr", {}, 100, 300, TaskConfig()))  # the features reached the run
     with pytest.raises(SystemExit) as exit_:
         main(["probe", "--rate", "1.5"])

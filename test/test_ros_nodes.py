@@ -160,6 +160,28 @@ def test_learner_acts_learns_minus_50_for_a_veto_and_never_learns_a_step_twice(r
     assert node._refused_layouts == {feature_names(1)}  # reported once, naming both layouts
 
 
+def test_with_learning_off_the_learner_does_not_repeat_a_command_that_changed_nothing(ros, tmp_path):
+    """The deployable policy: greedy on a loaded checkpoint, with the loop guard (pv_gait.core.loop_guard)."""
+    from pv_gait.core.learners import make_learner
+    from pv_gait.core.persistence import save_checkpoint
+
+    f0 = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.full(6, -10.0))
+    q = make_learner("qlearning", 0, np.random.default_rng(0))
+    q._row(f0)[[5, 9]] = 10.0, 8.0
+    ckpt = save_checkpoint(q, tmp_path / "q.npz", {"learned": 7, "step": 0})
+    commands = ros.record(contract.LEG_COMMANDS)
+    node = ros.add(LearnerNode, parameter_overrides=params(algorithm="qlearning", checkpoint=str(ckpt), resume=True,
+                                                            learn=False))
+    for step, distance in enumerate([0.0, 0.0, 0.025, 0.025]):  # the robot stands, stands, advances, stands
+        feed_step(ros, step, f0, distance, start=step == 0)
+        ros.spin_until(lambda: len(commands) > step, what=f"command {step}")
+    # 5, the best; the same situation with nothing gained: the next best, 9; after the advance the
+    # best again; standing still after it: 9 again.
+    assert [contract.parse_command(m)[1] for m in commands] == [5, 9, 5, 9]
+    assert node.learned == 7 and node._deployed.guard.loops == 2
+    assert node.learner._row(f0).tolist() == q._row(f0).tolist()  # nothing learned
+
+
 def test_a_learner_that_learned_nothing_adapts_to_the_detectors_layout(ros):
     """The same learner as one configured for K = 2 from the start: same seed, same stream."""
     from pv_gait.core.learners import make_learner

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from hexapod_sim.model import N_ACTIONS
 from pv_gait.core.features import feature_names
 from pv_gait.core.learners import KINDS, make_learner
+from pv_gait.core.learners.base import GreedyPolicy
 from pv_gait.core.params import parameter_specs, params_from_dict
 from pv_gait.core.persistence import CheckpointError, load_checkpoint, save_checkpoint, set_aside
 from pv_gait.core.seeding import spawn_rngs
@@ -91,6 +92,7 @@ class LearnerNode(Node):
         if warm_bag:
             self._warm_start(Path(warm_bag))
         self.learned = self.resumed_from
+        self._deployed: "GreedyPolicy | None" = None  # with learning off (see _deployed_policy)
         self.last: "Decision | None" = None
         self.monitor = InputMonitor(self, extra=lambda: {
             "learned": self.learned, "step": -1 if self.last is None else self.last.step})
@@ -154,7 +156,7 @@ class LearnerNode(Node):
                   "shutdown).", 0, 10**9),
             Param("resume", False, "Start from the checkpoint if the file exists."),
             Param("learn", True, "Learn from every transition; false: act greedily on what was learned (a loaded "
-                  "checkpoint), learning nothing."),
+                  "checkpoint), learning nothing, with the loop guard (pv_gait.core.loop_guard)."),
             Param("warm_start_bag", "", "Before acting, learn off-policy from every transition of this recorded bag "
                   "(bootstrapping on the recorded next action); empty: none."),
             Param("wait_for_readers", 0, "Readers of the commands (the robot, a recorder, a watcher) to wait for "
@@ -328,6 +330,15 @@ class LearnerNode(Node):
         self._readers_wanted = 0
         return False
 
+    def _deployed_policy(self) -> "GreedyPolicy | None":
+        """With learning off, the learner's greedy policy with its loop guard (None while learning, and
+        for a learner without a greedy action, which then acts as it always does)."""
+        if self.learning or not hasattr(self.learner, "greedy"):
+            return None
+        if self._deployed is None or self._deployed.learner is not self.learner:  # a resumed or adapted learner
+            self._deployed = GreedyPolicy(self.learner)
+        return self._deployed
+
     def _advance(self, step: int) -> None:
         inbox = self.inbox
         if not inbox.has(step) or self._readers_missing():
@@ -348,15 +359,20 @@ class LearnerNode(Node):
             warn_once(self, "odometry jump", f"the odometry moved {moved:+.3f} m from step {last.step} to {step}: no "
                       f"walking robot covers {contract.MAX_STEP_DISTANCE_M} m in one step; is it in metres "
                       "(docs/interfaces.md)? The rewards are wrong while it is not")
-        if last is not None and step == last.step + 1 and not inbox.episode_start[step] and self.learning:
+        deployed = self._deployed_policy()
+        if last is not None and step == last.step + 1 and not inbox.episode_start[step]:
             r = reward_from_odometry(last.odometry, odometry, inbox.vetoed[step])
-            self.learner.learn(last.features, last.action, r, features)
-            self.learned += 1
-            self.rewards.append(r)
-            if self.checkpoint_every and self.learned % self.checkpoint_every == 0:
-                self.save()
-        action = self.learner.act(features) if self.learning or not hasattr(self.learner, "greedy") \
-            else self.learner.greedy(features)
+            if self.learning:
+                self.learner.learn(last.features, last.action, r, features)
+                self.learned += 1
+                self.rewards.append(r)
+                if self.checkpoint_every and self.learned % self.checkpoint_every == 0:
+                    self.save()
+            elif deployed is not None:
+                deployed.learn(last.features, last.action, r, features)  # only its loop guard hears it
+        elif deployed is not None:
+            deployed.reset()  # a new episode (new posture) or a gap: the last situations are gone
+        action = self.learner.act(features) if deployed is None else deployed.act(features)
         msg = contract.command_msg(step, action, None if last is None else last.msg, self.run)  # publish copies it
         self.last = Decision(step, features, odometry, action, msg)
         self._forget([k for k in self._held if k <= step])

@@ -22,6 +22,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.arms import BIN, CROSSING_WINDOW, FINAL_FRACTION, bin_rewards, final_means, steps_to_90pct
-from pv_gait.core.learners.base import GreedyPolicy
+from pv_gait.core.loop_guard import LoopGuard
 from pv_gait.core.runner import make_env, run
 from pv_gait.core.stats import mean_ci95
 from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
@@ -66,28 +67,39 @@ class Outcome:
     seconds: float
     memory: dict[str, int]
     greedy: float
-    """Greedy evaluation reward (nan when not evaluated)."""
+    """Greedy evaluation reward, with the loop guard (nan when not evaluated)."""
     rewards: np.ndarray
     """Online reward of every step."""
+    plain_greedy: float = float("nan")
+    """The same without the loop guard (its ablation)."""
 
 
-def evaluate(policy: Any, task: TaskConfig, seed: int, steps: int = EVAL_STEPS) -> float:
-    """Average reward of ``policy(obs) -> action`` over ``steps`` steps of ``task``, without learning."""
+def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskConfig, seed: int,
+             steps: int = EVAL_STEPS, loop_guard: bool = True) -> float:
+    """Average reward of ``policy(obs, exclude) -> action`` (the best action not in ``exclude``) over
+    ``steps`` steps of ``task``, without learning; with ``loop_guard`` (the deployable policy) a
+    :class:`~pv_gait.core.loop_guard.LoopGuard` names the actions to exclude, else none are."""
     env = make_env(task)
     obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed)
+    guard = LoopGuard(int(env.action_space.n)) if loop_guard else None
     total = 0.0
     for _ in range(steps):
-        obs, r, _, truncated, _ = env.step(policy(obs))
+        action = policy(obs, guard.exclude(obs) if guard is not None else ())
+        next_obs, r, _, truncated, _ = env.step(action)
         total += r
+        if guard is not None:
+            guard.record(obs, action, r)
         if truncated:
-            obs, _ = env.reset()
+            next_obs, _ = env.reset()
+            if guard is not None:
+                guard.reset()
+        obs = next_obs
     return total / steps
 
 
-def evaluate_learner(learner: Any, task: TaskConfig, seed: int) -> float:
+def evaluate_learner(learner: Any, task: TaskConfig, seed: int, loop_guard: bool = True) -> float:
     """:func:`evaluate` of ``learner``'s greedy policy (learning off, no exploration)."""
-    greedy = GreedyPolicy(learner)
-    return evaluate(lambda obs: greedy.act(obs.view(bool)), task, seed)
+    return evaluate(lambda obs, exclude: learner.greedy(obs.view(bool), exclude), task, seed, loop_guard=loop_guard)
 
 
 def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:
@@ -95,14 +107,16 @@ def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:
     task = TaskConfig(n_irrelevant=job.k)
     if job.learner in OWN:
         result = run(job.learner, job.seed, job.steps, task, **own_configs(job.learner, dict(job.params)))
-        score = evaluate_learner(result.learner, task, job.seed) if evaluate_greedy else float("nan")
-        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, score,
-                       result.rewards)
+        scores = [evaluate_learner(result.learner, task, job.seed, guard) if evaluate_greedy else float("nan")
+                  for guard in (True, False)]
+        return Outcome(job, bin_rewards(result.rewards), result.seconds, {"values": result.values_stored}, scores[0],
+                       result.rewards, scores[1])
     from pv_gait.tools.peers import run_peer
 
     peer = run_peer(job.learner, dict(job.params), job.seed, job.k, job.steps)
-    score = evaluate(peer.policy, task, job.seed) if evaluate_greedy else float("nan")
-    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, score, peer.rewards)
+    scores = [evaluate(peer.policy, task, job.seed, loop_guard=guard) if evaluate_greedy else float("nan")
+              for guard in (True, False)]
+    return Outcome(job, bin_rewards(peer.rewards), peer.seconds, peer.memory, scores[0], peer.rewards, scores[1])
 
 
 def own_configs(learner: str, params: dict[str, Any]) -> dict[str, Any]:
@@ -169,11 +183,13 @@ def summarise(outcomes: list[Outcome]) -> list[dict[str, Any]]:
         curves = np.stack([o.binned for o in group])
         online, online_ci = mean_ci95(final_means(curves))
         greedy, greedy_ci = mean_ci95(np.array([o.greedy for o in group]))
+        plain, plain_ci = mean_ci95(np.array([o.plain_greedy for o in group]))
         rows.append({
             "n_irrelevant": k, "learner": learner, "setting": setting, "seeds": len(group),
             "steps": group[0].job.steps, "params": dict(group[0].job.params),
             "online_final_mean": round(float(online), 3), "online_final_ci95": round(float(online_ci), 3),
             "greedy_mean": round(float(greedy), 3), "greedy_ci95": round(float(greedy_ci), 3),
+            "plain_greedy_mean": round(float(plain), 3), "plain_greedy_ci95": round(float(plain_ci), 3),
             "steps_to_90pct": steps_to_90pct(curves),
             "seconds_median": round(float(np.median([o.seconds for o in group])), 2),
             "memory": {key: int(np.median([o.memory[key] for o in group])) for key in group[0].memory},
@@ -212,6 +228,13 @@ def plot(rows: list[dict[str, Any]], k: int, path: Path) -> None:
     plt.close(fig)
 
 
+def _plain_greedy_text(row: dict[str, Any]) -> str:
+    """The greedy policy without the loop guard; reports made before it existed have none."""
+    if "plain_greedy_mean" not in row:
+        return "-"
+    return f"{row['plain_greedy_mean']:.2f} +- {row['plain_greedy_ci95']:.2f}"
+
+
 def _memory_text(memory: dict[str, int]) -> str:
     text = f"{memory['values']:,}"
     if "replay_values" in memory:
@@ -248,18 +271,20 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
              f"{report['steps']:,} environment steps each, `pv_gait/HexapodGait-v0` with 200-step episodes. "
              f"Online = average reward over the last {int(FINAL_FRACTION * 100)}% of the run, exploration "
              f"included (the paper's metric); greedy = the final policy without exploration over "
-             f"{EVAL_STEPS:,} steps of fresh postures; steps to 90% = first step at which the "
+             f"{EVAL_STEPS:,} steps of fresh postures, with the loop guard (pv_gait.core.loop_guard: no command "
+             f"repeated where it gained nothing), and plain = without it; steps to 90% = first step at which the "
              f"{CROSSING_WINDOW}-step moving average of the mean curve reaches 22.5; seconds = median wall clock "
              f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
              f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds.", ""]
     for k in report["ks"]:
         lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
-            ("learner", "setting", "online final", "greedy", "steps to 90%", "seconds", "us / step", "memory"),
+            ("learner", "setting", "online final", "greedy", "plain greedy", "steps to 90%", "seconds", "us / step",
+             "memory"),
             [(r["learner"], r["setting"], f"{r['online_final_mean']:.2f} +- {r['online_final_ci95']:.2f}",
-              f"{r['greedy_mean']:.2f} +- {r['greedy_ci95']:.2f}", r["steps_to_90pct"], f"{r['seconds_median']:.1f}",
-              f"{r['seconds_median'] / r['steps'] * 1e6:,.0f}",
-              _memory_text(r["memory"])) for r in report["rows"] if r["n_irrelevant"] == k], "llrrrrrr")
+              f"{r['greedy_mean']:.2f} +- {r['greedy_ci95']:.2f}", _plain_greedy_text(r), r["steps_to_90pct"],
+              f"{r['seconds_median']:.1f}", f"{r['seconds_median'] / r['steps'] * 1e6:,.0f}",
+              _memory_text(r["memory"])) for r in report["rows"] if r["n_irrelevant"] == k], "llrrrrrrr")
         lines.append("")
     searched = {name: t for name, t in (report.get("tuning") or {}).items() if "trials" in t}
     if searched:

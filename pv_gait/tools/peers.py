@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,8 +73,9 @@ class PeerRun:
     """Wall-clock time of the learning run."""
     memory: dict[str, int]
     """What the learner stores: ``values`` (parameters or table entries) and extras."""
-    policy: Callable[[np.ndarray], int]
-    """Greedy action for an observation (int8 vector), for the evaluation."""
+    policy: Callable[[np.ndarray, Collection[int]], int]
+    """Greedy action for an observation (int8 vector) among the actions not excluded (the loop
+    guard's, pv_gait.core.loop_guard), for the evaluation."""
 
 
 class RewardLog(gym.Wrapper):
@@ -91,6 +92,13 @@ class RewardLog(gym.Wrapper):
             self.rewards[self.count] = out[1]
         self.count += 1
         return out
+
+
+def masked_argmax(scores: np.ndarray, exclude: Collection[int]) -> int:
+    """The first index of the largest score among those not in ``exclude`` (argmax's tie rule)."""
+    scores = scores.astype(float)
+    scores[list(exclude)] = -np.inf
+    return int(np.argmax(scores))
 
 
 def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> PeerRun:
@@ -115,8 +123,14 @@ def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> Pe
         # The replay buffer holds (obs, next obs, action, reward) per transition.
         memory["replay_values"] = min(steps, model.buffer_size) * (2 * (N_LEG_FEATURES + k) + 2)
 
-    def policy(obs: np.ndarray) -> int:
-        return int(model.predict(obs, deterministic=True)[0])
+    def policy(obs: np.ndarray, exclude: Collection[int] = ()) -> int:
+        if not exclude:
+            return int(model.predict(obs, deterministic=True)[0])
+        # predict's own choice, made over the allowed actions: DQN's largest Q, PPO's most likely action
+        with torch.no_grad():
+            tensor = model.policy.obs_to_tensor(obs)[0]
+            scores = model.q_net(tensor) if name == "dqn" else model.policy.get_distribution(tensor).distribution.probs
+        return masked_argmax(scores.numpy().ravel(), exclude)
 
     return PeerRun(log.rewards, seconds, memory, policy)
 
@@ -153,7 +167,9 @@ def _xcs(params: dict[str, Any], seed: int, k: int, steps: int) -> PeerRun:
     # A macro-classifier: one ternary symbol per feature, its action, prediction, error, fitness.
     memory = {"values": int(xcs.pset_size()) * (n_features + 4), "classifiers": int(xcs.pset_size())}
 
-    def policy(obs: np.ndarray) -> int:
+    def policy(obs: np.ndarray, exclude: Collection[int] = ()) -> int:
+        if exclude:  # the prediction array, whose best action decision() takes
+            return masked_argmax(xcs.predict(obs.astype(np.float64).reshape(1, -1))[0], exclude)
         # A step of its own (match set built and cleared), learning nothing:
         # decision() calls without init_step/end_step overflow xcsf's stack.
         xcs.init_step()

@@ -58,7 +58,9 @@ class ProbeRun:
     tripod: bool
     """Whether the final tenth walks a tripod (as summary.json's tripod_seeds)."""
     greedy: float
-    """Mean reward of the final policy with learning off (as `pv-gait compare`)."""
+    """Mean reward of the final policy with learning off (as `pv-gait compare`: with the loop guard)."""
+    plain_greedy: float
+    """The same without the loop guard (its ablation)."""
 
 
 def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRun:
@@ -67,7 +69,8 @@ def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRu
     keyword, cls = CONFIGS[algorithm]
     result = run(algorithm, seed, steps, task, **{keyword: cls(**settings)})
     return ProbeRun(seed, float(final_means(bin_rewards(result.rewards))), final_tripod(result),
-                    evaluate_learner(result.learner, task, seed))
+                    evaluate_learner(result.learner, task, seed),
+                    evaluate_learner(result.learner, task, seed, loop_guard=False))
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
@@ -78,12 +81,15 @@ def cmd_probe(args: argparse.Namespace) -> int:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(probe_seed, jobs))
     for r in runs:
-        print(f"seed {r.seed}: final {r.final:6.2f}  tripod {'yes' if r.tripod else 'no '}  greedy {r.greedy:6.2f}")
+        print(f"seed {r.seed}: final {r.final:6.2f}  tripod {'yes' if r.tripod else 'no '}  greedy {r.greedy:6.2f}  "
+              f"(without the loop guard {r.plain_greedy:6.2f})")
     finals, greedies = np.array([r.final for r in runs]), np.array([r.greedy for r in runs])
+    plain = np.array([r.plain_greedy for r in runs])
     described = (" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")
     print(f"{args.algorithm} {described}, {args.steps} steps, tuning seeds {seeds.start}-{seeds.stop - 1}: "
           f"final {finals.mean():.2f} +- {finals.std():.2f}, tripod {sum(r.tripod for r in runs)}/{len(runs)}, "
-          f"greedy {greedies.mean():.2f} +- {greedies.std():.2f}")
+          f"greedy {greedies.mean():.2f} +- {greedies.std():.2f} (without the loop guard {plain.mean():.2f} +- "
+          f"{plain.std():.2f})")
     return 0
 
 

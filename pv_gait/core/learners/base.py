@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import asdict
 from typing import Protocol, runtime_checkable
 
@@ -65,14 +66,35 @@ def argmax_random_tie(values: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0]) if best.size == 1 else int(rng.choice(best))
 
 
-class GreedyPolicy:
-    """Acts with a learner's ``greedy`` method and learns nothing: evaluation without exploration."""
+def argmax_excluding(values: np.ndarray, exclude: "Collection[int]", rng: np.random.Generator) -> int:
+    """:func:`argmax_random_tie` over the indices not in ``exclude`` (the same draw when it is empty)."""
+    if not exclude:
+        return argmax_random_tie(values, rng)
+    skip = [check_action(a, values.size) for a in exclude]
+    if len(set(skip)) == values.size:
+        raise ValueError(f"every action is excluded ({values.size})")
+    values = values.astype(float)  # a copy: the learner's own values stay
+    values[skip] = -np.inf
+    return argmax_random_tie(values, rng)
 
-    def __init__(self, learner: Learner) -> None:
+
+class GreedyPolicy:
+    """Acts with a learner's ``greedy`` method and learns nothing: the deployable policy, evaluation
+    without exploration.
+
+    With ``loop_guard`` (the default) a :class:`~pv_gait.core.loop_guard.LoopGuard` keeps the policy
+    from repeating a command in a loop that gains nothing; ``learn`` then only tells the guard what
+    the command brought. ``loop_guard=False`` is the plain greedy policy (its ablation).
+    """
+
+    def __init__(self, learner: Learner, loop_guard: bool = True) -> None:
         if not hasattr(learner, "greedy"):
             raise TypeError(f"{type(learner).__name__} has no greedy action")
+        from pv_gait.core.loop_guard import LoopGuard
+
         self.learner = learner
         self.n_features, self.n_actions = learner.n_features, learner.n_actions
+        self.guard = LoopGuard(learner.n_actions) if loop_guard else None
 
     @property
     def values_stored(self) -> int:
@@ -80,8 +102,17 @@ class GreedyPolicy:
         return self.learner.values_stored
 
     def act(self, features: np.ndarray) -> int:
-        """The wrapped learner's greedy action."""
-        return self.learner.greedy(features)  # type: ignore[attr-defined]
+        """The wrapped learner's greedy action, among those the loop guard allows."""
+        if self.guard is None:
+            return self.learner.greedy(features)  # type: ignore[attr-defined]
+        return self.learner.greedy(features, self.guard.exclude(features))  # type: ignore[attr-defined]
 
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
-        """Nothing: evaluation only."""
+        """Nothing is learned; the loop guard hears what ``action`` brought."""
+        if self.guard is not None:
+            self.guard.record(features, action, reward)
+
+    def reset(self) -> None:
+        """A new episode: the loop guard forgets the situations of the last one."""
+        if self.guard is not None:
+            self.guard.reset()

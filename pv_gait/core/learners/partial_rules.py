@@ -33,6 +33,7 @@ order (its cost is stated in :meth:`PartialRuleLearner._best`).
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -438,9 +439,10 @@ class PartialRuleLearner:
             keep &= ~(covers & earlier).any(axis=0)
         return keep
 
-    def _best(self, ranked: np.ndarray, values: np.ndarray, claims: tuple[np.ndarray, np.ndarray]) -> tuple[int, int]:
-        """(action, winner slot) maximising the winner's value; ``values[k]`` is ranked[k]'s and
-        ``claims`` their :meth:`claims`.
+    def _best(self, ranked: np.ndarray, values: np.ndarray, claims: tuple[np.ndarray, np.ndarray],
+              exclude: "Collection[int]" = ()) -> tuple[int, int]:
+        """(action, winner slot) maximising the winner's value over the actions not in ``exclude``;
+        ``values[k]`` is ranked[k]'s and ``claims`` their :meth:`claims`.
 
         Only rules no single more relevant rule dominates can win. Among them, in
         decreasing value, the first that wins an action gives it: a rule naming
@@ -454,16 +456,21 @@ class PartialRuleLearner:
         order = keep[np.argsort(-values[keep], kind="stable")]
         care_l, val_l = care.tolist(), val.tolist()
         default = int(self.rng.integers(self.n_actions))  # orders of the legs no rule fixes
+        avoid = [int(x) for x in exclude]
         for k in order.tolist():
             ck, vk = care_l[k], val_l[k]
             if ck == self._all_legs:
+                if vk in avoid:
+                    continue
                 return vk, int(ranked[k])
             clauses = [(care_l[j] & ~ck, val_l[j] & ~ck) for j in keep.tolist()
                        if j < k and not (val_l[j] ^ vk) & care_l[j] & ck]
+            # an excluded action the candidate claims is one more point to avoid
+            clauses += [(self._all_legs & ~ck, x & ~ck) for x in avoid if not (x ^ vk) & ck]
             action = find_action(ck, vk, clauses, default)
             if action is not None:
                 return action, int(ranked[k])
-        raise AssertionError("the empty rule always wins an action")
+        raise ValueError(f"every action is excluded ({len(avoid)} of {self.n_actions})")
 
     def _claim_sizes(self, care: np.ndarray) -> np.ndarray:
         """How many actions each ranked rule claims (``care``: the legs of the claims): 2^(legs it
@@ -492,10 +499,11 @@ class PartialRuleLearner:
         guess = c * (self.q[ranked] + 2.0 * self.e[ranked] * (2.0 * u[0] - 1.0)) + (1.0 - c) * noise
         return self._best(ranked, guess, claims)[0]
 
-    def greedy(self, features: np.ndarray) -> int:
-        """The action whose winner predicts the highest q (no draw): the deployable policy."""
+    def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
+        """The action whose winner predicts the highest q (no draw), among those not in ``exclude``:
+        the deployable policy."""
         ranked, claims = self._situation(check_features(features, self.n_features))
-        return self._best(ranked, self.q[ranked], claims)[0]
+        return self._best(ranked, self.q[ranked], claims, exclude)[0]
 
     def winner(self, features: np.ndarray, action: int) -> int:
         """Slot of the winner rule for ``action``: the most relevant active rule that claims it."""

@@ -24,11 +24,12 @@ docs/algorithm.md; the comments marked "choice" point at them.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
 
-from pv_gait.core.learners.base import check_config, argmax_random_tie, check_action, check_features
+from pv_gait.core.learners.base import argmax_excluding, argmax_random_tie, check_action, check_config, check_features
 
 # Fields of PartialViewLearner.stats[v, a].
 _Q, _E, _I, _C, _LO, _HI = range(6)
@@ -218,12 +219,12 @@ class PartialViewLearner:
         guess = c * guess + (1.0 - c) * noise
         return argmax_random_tie(guess, self.rng)
 
-    def greedy(self, features: np.ndarray) -> int:
-        """The action whose winner predicts the highest q, without exploration noise
-        (for evaluating what was learned; the paper's learner acts with :meth:`act`)."""
+    def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
+        """The action whose winner predicts the highest q, without exploration noise, among those
+        not in ``exclude`` (for evaluating what was learned; the paper's learner acts with :meth:`act`)."""
         features = check_features(features, self.n_features)
         q = self.stats[self.winners(self.observed(features)), self._actions, _Q]
-        return argmax_random_tie(q, self.rng)
+        return argmax_excluding(q, exclude, self.rng)
 
     # -- Algorithm 1, system update --------------------------------------------
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray,

@@ -7,11 +7,12 @@ the paper does: 2^(12 + K) distinguishable situations times 64 actions.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pv_gait.core.learners.base import argmax_random_tie, check_action, check_features
+from pv_gait.core.learners.base import argmax_excluding, argmax_random_tie, check_action, check_features
 
 
 @dataclass(frozen=True)
@@ -76,9 +77,9 @@ class QLearner:
             return int(self.rng.integers(self.n_actions))
         return argmax_random_tie(row, self.rng)
 
-    def greedy(self, features: np.ndarray) -> int:
-        """The best-valued action of the situation, without exploration (for evaluation)."""
-        return argmax_random_tie(self._row(check_features(features, self.n_features)), self.rng)
+    def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
+        """The best-valued action of the situation not in ``exclude``, without exploration (for evaluation)."""
+        return argmax_excluding(self._row(check_features(features, self.n_features)), exclude, self.rng)
 
     def learn(self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray) -> None:
         """Q(s, a) += alpha * (r + gamma * max_a' Q(s', a') - Q(s, a))."""
