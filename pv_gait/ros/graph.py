@@ -63,18 +63,12 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child before e
 
 
 def ros_environment(domain_id: "int | None", localhost_only: bool = True) -> dict[str, str]:
-    """The environment of the node processes: inherited, plus domain, discovery range and transport."""
+    """The environment of the node processes: inherited, plus domain and discovery range."""
     env = dict(os.environ)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     if localhost_only:
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    # Fast DDS's shared-memory transport can stop delivering a writer's samples to every reader once
-    # one reader's process dies by SIGKILL (eProsima/Fast-DDS#5469, open). Seen in CI on 2026-12-18:
-    # after the learner was killed, the feature detector received no joint state for 90 s and the
-    # graph stalled. The nodes of a graph that restarts dead nodes therefore talk UDP on the loopback
-    # (docs/reliability.md: no measurable cost in lockstep); a transport the user chose stands.
-    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     if "ROS_LOG_DIR" not in env:
         home = Path(env.get("HOME", "/nonexistent"))
         if not os.access(home, os.W_OK):
