@@ -370,3 +370,21 @@ def test_a_burst_beyond_the_reader_history_is_counted_as_lost_not_silent(ros):
     sim.monitor.publish()
     ros.spin_until(lambda: any(kv.key == f"{contract.LEG_COMMANDS}: lost" for s in statuses for kv in s.values),
                    what="the loss on /diagnostics")
+
+
+def test_a_failure_while_a_signal_shuts_the_context_down_is_told_from_a_crash():
+    """run_nodes treats a callback's failure as the requested stop only if the context goes down."""
+    import threading
+
+    import rclpy
+
+    from pv_gait.ros.node_support import context_shutting_down
+
+    assert not rclpy.ok() and context_shutting_down(0.0)  # no default context: nothing runs
+    rclpy.init()
+    try:
+        assert not context_shutting_down(0.05)  # a live context: a crash
+        threading.Timer(0.1, rclpy.shutdown).start()  # as rclpy's signal handling does, a moment later
+        assert context_shutting_down(2.0)
+    finally:
+        rclpy.try_shutdown()

@@ -418,6 +418,16 @@ def run_node(factory: Callable[[], Node], args: "list[str] | None" = None, execu
     return run_nodes([factory], args, executor)
 
 
+def context_shutting_down(wait: float = 1.0) -> bool:
+    """True if rclpy's default context is shut down now or within ``wait`` seconds."""
+    deadline = time.monotonic() + wait
+    while rclpy.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = None, executor: "str | None" = None,
               before: "Callable[[int, list[Node], Executor], None] | None" = None, intra: bool = False) -> int:
     """run_node for several nodes in one process and one executor (the composition of
@@ -465,8 +475,11 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
         status = 2
     except Exception:
         # A signal shuts the context down while a callback runs: its take or publish then fails
-        # (RCLError, "context is invalid"). That is the stop that was asked for, not a crash.
-        if rclpy.ok():
+        # (RCLError, "context is invalid", or a pybind conversion error out of take_message, seen in
+        # CI on 2026-12-18 after SIGINT). That is the stop that was asked for, not a crash. rclpy
+        # shuts the context down from its signal handling, which may finish just after the failed
+        # call: wait for it briefly before calling the failure a crash.
+        if not context_shutting_down():
             raise
     finally:
         for node in reversed(nodes):
