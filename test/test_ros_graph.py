@@ -456,3 +456,44 @@ def test_a_killed_container_is_restarted_and_the_composed_run_resumes(tmp_path):
     assert "container exited (status -9), restart 1" in out and "steps: 3" in out
     log = (tmp_path / "logs" / "container.log").read_text()
     assert "resumed from" in log and "restarted: continuing at step" in log
+
+
+class _FreezeLearner:
+    """Watch hook: SIGSTOP the learner process once the run is past step 20 (a hung node, not a dead one)."""
+
+    frozen_at: "int | None" = None
+
+    def attach(self, node) -> None:
+        pass
+
+    def on_diagnostics(self, msg) -> None:
+        pass
+
+    def tick(self, graph) -> None:
+        if self.frozen_at is None and graph.log.last_step >= 20:
+            graph.process("learner").proc.send_signal(signal.SIGSTOP)
+            self.frozen_at = graph.log.last_step
+
+
+def test_a_stalled_run_says_which_side_went_quiet_and_what_each_node_was_doing(tmp_path):
+    """A hung learner (SIGSTOP: alive, silent) stalls the lockstep graph; the stall error names
+    the newest step of each topic (odometry ahead of the commands: the learner side went quiet),
+    every node's state and its log's last lines, instead of only the step."""
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    hook = _FreezeLearner()
+    config = GraphConfig(steps=100_000, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                         max_restarts=0, stall_timeout=15.0)  # start-up under load: seconds
+    with pytest.raises(RuntimeError) as stall, GraphRun(config, hook) as g:
+        try:
+            g.follow()
+        finally:
+            g.process("learner").proc.send_signal(signal.SIGCONT)  # so that the stop can end it
+    report = str(stall.value)
+    assert hook.frozen_at is not None and report.startswith("no progress for 15.0 s at step ")
+    newest = dict(part.rsplit(" ", 1) for part in report.splitlines()[0].split("newest step of each part: ")[1].split(", "))
+    assert int(newest["odometry"]) == int(newest["vetoed"]) == g.log.last_step >= hook.frozen_at
+    assert int(newest["actions"]) == g.log.last_step - 1  # the robot reported the step the learner never answered
+    for name in ("hexapod_sim", "feature_detector", "learner"):
+        assert f"  {name}: running, 0 restarts, log {tmp_path / 'logs' / name}.log" in report
+    assert "    | " in report  # the nodes' last log lines

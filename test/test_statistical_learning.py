@@ -5,15 +5,16 @@ PV 14.30 (6.65, 9.47, 20.78, 20.29), Q-learning 1.76; random commands about
 -41 (greedy-evaluation protocol) and -25 online. PV variants with a broken
 part end far below the bound: no view generation -3.70, beta 0.5 -8.42,
 eta 1 -12.22, gamma 0 (no bootstrapping) 3.09. The greedy policy after
-training (learning off, 2,000 fresh steps, compare.evaluate): PV 9.62
-(6.70, 1.97, 17.38, 12.44); all-descend scores 0.02, random -41.2, the
-worst command -50.
+training (learning off, 2,000 fresh steps, compare.evaluate) with the loop
+guard (docs/algorithm.md, "The deployable policy"): PV 20.24 (12.17, 19.32,
+24.80, 24.67); without it 9.62 (6.70, 1.97, 17.38, 12.44); all-descend scores
+0.02, random -41.2, the worst command -50.
 
 The partial-rule learner `pr` turns its rules over fast and has collapses before it settles
 (issue 13, docs/algorithm.md), so it runs 14,000 steps (PR_STEPS), same seeds, average over the
 last 2,000: 20.16 (21.27, 21.67, 22.13, 15.58); broken: beta 0.5 -18.88, eta 1 -22.32, no
-generation (tau 0) 4.32, no bootstrapping (gamma 0) 4.94. Its greedy policy scores 12.18 (12.45,
-9.96, 12.45, 13.88), far above all-descend.
+generation (tau 0) 4.32, no bootstrapping (gamma 0) 4.94. Its greedy policy scores 23.47 with the loop
+guard (24.70, 24.66, 24.75, 19.75), 12.18 without (12.45, 9.96, 12.45, 13.88).
 """
 
 from __future__ import annotations
@@ -57,24 +58,31 @@ def test_pv_learns_well_above_its_broken_variants_and_q_learning(final_average):
 
 
 def test_the_greedy_policy_after_training_walks(trained):
-    """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random."""
+    """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random,
+    and the loop guard lifts it well above the plain argmax that sticks in repeat loops."""
+    scores, plain = _greedy_scores(trained, "pv")
+    assert np.mean(scores) > 14.0  # measured 20.24; plain argmax 9.62, all-descend 0.02, random -41.2
+    assert min(scores) > 6.0  # every seed's policy walks (the weakest measured 12.17)
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.62
+
+
+def _greedy_scores(trained, algorithm: str) -> tuple[list[float], list[float]]:
+    """The greedy policy's scores on SEEDS with the loop guard and without it."""
     from pv_gait.tools.compare import evaluate_learner
 
-    scores = [evaluate_learner(trained("pv", seed).learner, TaskConfig(), seed) for seed in SEEDS]
-    assert np.mean(scores) > 4.0  # measured 9.62; all-descend 0.02, random -41.2
-    assert min(scores) > 0.5  # every seed's policy advances (the weakest measured 1.97)
+    return tuple([evaluate_learner(trained(algorithm, seed).learner, TaskConfig(), seed, guard) for seed in SEEDS]
+                 for guard in (True, False))
 
 
-def test_pr_learns_above_its_broken_variants_and_its_greedy_policy_beats_standing_still(trained, final_average):
+def test_pr_learns_above_its_broken_variants_and_its_guarded_greedy_policy_walks(trained, final_average):
     if os.environ.get("MUTANT_UNDER_TEST"):
         # Under `make mutate` (mutmut sets this): 2-3 minutes for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
-    from pv_gait.tools.compare import evaluate_learner
-
     assert final_average("pr") > 12.0  # measured 20.16; tau 0 ends at 4.32, gamma 0 at 4.94, beta 0.5 at -18.88
-    scores = [evaluate_learner(trained("pr", seed).learner, TaskConfig(), seed) for seed in SEEDS]
-    assert np.mean(scores) > 6.0  # measured 12.18; all-descend 0.02, random -41.2, the worst command -50
+    scores, plain = _greedy_scores(trained, "pr")
+    assert np.mean(scores) > 18.0  # measured 23.47; all-descend 0.02, random -41.2, the worst command -50
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +11.29 (plain 12.18)
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):

@@ -90,6 +90,12 @@ class StepLog:
             for k in steps:
                 part.pop(k, None)
 
+    def newest(self, parts: tuple[str, ...] = ("odometry", "vetoed", "in_air", "features", "actions")
+               ) -> dict[str, "int | None"]:
+        """The newest step of each of ``parts`` (attribute names; None: nothing of it yet): where a
+        stalled run stopped."""
+        return {part: max(getattr(self, part), default=None) for part in parts}
+
     def steps_held(self) -> set[int]:
         """Every step of which something is recorded."""
         return set(self.odometry) | set(self.vetoed) | set(self.features) | set(self.in_air) | set(self.actions)

@@ -97,6 +97,16 @@ class NodeProcess:
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
+    def log_tail(self, lines: int = 3) -> list[str]:
+        """The last ``lines`` non-empty lines of the node's log (none if it has no log yet)."""
+        try:
+            with self.log_path.open("rb") as log:
+                log.seek(max(0, log.seek(0, os.SEEK_END) - 4096))
+                text = log.read().decode(errors="replace")
+        except OSError:
+            return []
+        return [line for line in text.splitlines() if line.strip()][-lines:]
+
     def stop(self, timeout: float = 5.0) -> "int | None":
         """SIGINT, then SIGTERM, then SIGKILL; returns the exit status."""
         if self.proc is None:
@@ -110,6 +120,23 @@ class NodeProcess:
             except subprocess.TimeoutExpired:
                 continue
         return self.proc.poll()
+
+
+#: The parts of the step log that the watcher fills (its subscriptions).
+WATCHED_PARTS = ("odometry", "vetoed", "actions")
+
+
+def stall_report(timeout: float, log: StepLog, processes: list[NodeProcess]) -> str:
+    """What a stalled run says: the newest step the watcher has of each topic (which side went
+    quiet), and each node's state and last log lines (what it was doing)."""
+    lines = [f"no progress for {timeout} s at step {log.last_step}; the watcher's newest step of each part: "
+             + ", ".join(f"{part} {'none' if step is None else step}"
+                       for part, step in log.newest(WATCHED_PARTS).items())]
+    for proc in processes:
+        state = "running" if proc.alive else f"exited (status {None if proc.proc is None else proc.proc.returncode})"
+        lines.append(f"  {proc.name}: {state}, {proc.restarts} restarts, log {proc.log_path}")
+        lines += [f"    | {line}" for line in proc.log_tail()]
+    return "\n".join(lines)
 
 
 def node_command(name: str, params_file: "Path | None", overrides: dict[str, object],
@@ -449,7 +476,7 @@ class GraphRun:
                     if not proc.alive:
                         self.restart(proc)
                 if time.monotonic() - last_change > timeout:
-                    raise RuntimeError(f"no progress for {timeout} s at step {log.last_step}")
+                    raise RuntimeError(stall_report(timeout, log, self.processes))
             # The commands reach the watcher on a reader of their own (transient local: all of
             # them, however late it matched the learner); give the last ones a moment to come in.
             deadline = time.monotonic() + self.COMMAND_GRACE
