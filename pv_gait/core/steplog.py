@@ -90,8 +90,7 @@ class StepLog:
             for k in steps:
                 part.pop(k, None)
 
-    def newest(self, parts: tuple[str, ...] = ("odometry", "vetoed", "in_air", "features", "actions")
-               ) -> dict[str, "int | None"]:
+    def newest(self, parts: tuple[str, ...]) -> dict[str, "int | None"]:
         """The newest step of each of ``parts`` (attribute names; None: nothing of it yet): where a
         stalled run stopped."""
         return {part: max(getattr(self, part), default=None) for part in parts}

@@ -97,6 +97,11 @@ class NodeProcess:
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
+    @property
+    def returncode(self) -> "int | None":
+        """Exit status once the process ended (None: running, or never started)."""
+        return None if self.proc is None else self.proc.returncode
+
     def log_tail(self, lines: int = 3) -> list[str]:
         """The last ``lines`` non-empty lines of the node's log (none if it has no log yet)."""
         try:
@@ -133,7 +138,7 @@ def stall_report(timeout: float, log: StepLog, processes: list[NodeProcess]) -> 
              + ", ".join(f"{part} {'none' if step is None else step}"
                        for part, step in log.newest(WATCHED_PARTS).items())]
     for proc in processes:
-        state = "running" if proc.alive else f"exited (status {None if proc.proc is None else proc.proc.returncode})"
+        state = "running" if proc.alive else f"exited (status {proc.returncode})"
         lines.append(f"  {proc.name}: {state}, {proc.restarts} restarts, log {proc.log_path}")
         lines += [f"    | {line}" for line in proc.log_tail()]
     return "\n".join(lines)
@@ -501,7 +506,7 @@ class GraphRun:
         numbering; a restarted recorder writes a new bag part, and the part it was
         writing is recovered at the end.
         """
-        code = proc.proc.returncode if proc.proc is not None else None
+        code = proc.returncode
         if proc.restarts >= self.config.max_restarts:
             raise RuntimeError(f"{proc.name} exited (status {code}) and was restarted {proc.restarts} times already; "
                                f"see {proc.log_path}")
