@@ -19,7 +19,7 @@ from pv_gait.core.runner import run
 from pv_gait.core.steplog import StepLog
 from pv_gait.core.task import TaskConfig
 from pv_gait.ros import contract
-from pv_gait.ros.graph import NodeProcess, node_command, ros_environment, start_graph
+from pv_gait.ros.graph import NodeProcess, WatchHook, node_command, ros_environment, start_graph
 from pv_gait.ros.node_support import subscription
 
 pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
@@ -458,16 +458,10 @@ def test_a_killed_container_is_restarted_and_the_composed_run_resumes(tmp_path):
     assert "resumed from" in log and "restarted: continuing at step" in log
 
 
-class _FreezeLearner:
+class _FreezeLearner(WatchHook):
     """Watch hook: SIGSTOP the learner process once the run is past step 20 (a hung node, not a dead one)."""
 
     frozen_at: "int | None" = None
-
-    def attach(self, node) -> None:
-        pass
-
-    def on_diagnostics(self, msg) -> None:
-        pass
 
     def tick(self, graph) -> None:
         if self.frozen_at is None and graph.log.last_step >= 20:

@@ -29,7 +29,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 from pv_gait.core.params import config_dir
 from pv_gait.core.steplog import StepLog
@@ -248,8 +248,9 @@ def finish_bag_parts(parts: list[Path]) -> list[tuple[str, "Path | None"]]:
     return out
 
 
-class WatchHook(Protocol):
-    """Something that runs inside the watcher: fault injection, memory sampling."""
+class WatchHook:
+    """Something that runs inside the watcher: fault injection, memory sampling. Each method does
+    nothing here; a hook overrides those it needs."""
 
     def attach(self, node: Any) -> None:
         """Called once with the watcher's rclpy node (to create publishers)."""

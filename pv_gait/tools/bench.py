@@ -21,6 +21,7 @@ import numpy as np
 from pv_gait.core.learners import ALGORITHMS
 from pv_gait.core.runner import run
 from pv_gait.core.task import TaskConfig
+from pv_gait.ros.graph import GraphConfig, GraphRun, NodeProcess, WatchHook, ros_environment
 from pv_gait.tools.report import markdown_table
 
 
@@ -42,7 +43,6 @@ def _quantiles(seconds: np.ndarray) -> dict[str, float]:
 
 def bench_pingpong(round_trips: int, env: dict[str, str], log_dir: Path) -> dict[str, float]:
     """Bare two-process rclpy round trips (UInt8MultiArray), the ceiling of any ROS loop here."""
-    from pv_gait.ros.graph import NodeProcess
     from pv_gait.tools.pingpong import ping
 
     echo = NodeProcess("pong", [sys.executable, "-m", "pv_gait.tools.pingpong"], env, log_dir / "pong.log")
@@ -68,7 +68,7 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-class CpuPerStep:
+class CpuPerStep(WatchHook):
     """A watcher hook: the CPU each process of the graph (and the watcher itself) spends per
     step between step ``start`` and :meth:`stop`, in microseconds; shows which process is the
     bottleneck and whether the loop is CPU bound (their sum against cores x wall time)."""
@@ -80,12 +80,6 @@ class CpuPerStep:
     def _sample(self, graph: Any) -> dict[str, float]:
         cpu = {p.name: cpu_seconds(p.proc.pid) for p in graph.processes if p.alive}
         return {**cpu, "watcher": time.process_time()}
-
-    def attach(self, node: Any) -> None:
-        """Nothing to create."""
-
-    def on_diagnostics(self, msg: Any) -> None:
-        """Not needed."""
 
     def tick(self, graph: Any) -> None:
         """Take the first sample once step ``start`` is in."""
@@ -114,7 +108,6 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
     per-step latency is the interval between consecutive steps (one full
     robot -> features -> learner -> robot cycle).
     """
-    from pv_gait.ros.graph import GraphConfig, GraphRun
 
     config = GraphConfig(steps=steps + warmup, log_dir=log_dir, algorithm=algorithm, robot=robot,
                          domain_id=domain_id,
@@ -304,7 +297,6 @@ def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
     """Every ROS_CASES loop, each right after a ping-pong of its own (rclpy's executor on both
     sides: the yardstick), so that every ``ratio_to_pingpong`` compares two measurements taken
     under the same load of this shared machine; plus one ping-pong with the lean executor."""
-    from pv_gait.ros.graph import ros_environment
     from pv_gait.ros.node_support import EXECUTOR_ENV
 
     env = ros_environment(domain_id)

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.steplog import StepLog
-from pv_gait.ros.graph import GraphConfig, GraphRun
+from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook
 from pv_gait.tools.args import graph_run_options, graph_steps, positive_int
 
 #: Which node consumes (and must reject) each input topic.
@@ -155,7 +155,7 @@ def gap(log: StepLog, learned: int, step: int) -> int:
 
 
 @dataclass
-class Campaign:
+class Campaign(WatchHook):
     """The watcher hook that injects inputs and faults and measures their cost."""
 
     inject_at: int

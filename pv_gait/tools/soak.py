@@ -20,6 +20,7 @@ from typing import Any
 from pv_gait.core.learners import make_learner
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
+from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook
 
 
 def rss_mb(pid: "int | str" = "self") -> float:
@@ -36,7 +37,7 @@ def growth(values: list[float]) -> float:
 
 
 @dataclass
-class MemorySampler:
+class MemorySampler(WatchHook):
     """Watcher hook: every node's RSS every ``every`` steps, and the longest pause between steps."""
 
     every: int
@@ -48,9 +49,6 @@ class MemorySampler:
 
     def attach(self, node: Any) -> None:
         self._start = self._last_change = time.monotonic()
-
-    def on_diagnostics(self, msg: Any) -> None:
-        pass
 
     def tick(self, graph: Any) -> None:
         log, now = graph.log, time.monotonic()
@@ -84,7 +82,6 @@ def soak(steps: int, chunk: int, seed: int = 0) -> dict:
 def ros_soak(args: argparse.Namespace) -> int:
     """The node graph for ``args.steps`` lockstep steps with memory samples; 0 if memory stayed flat."""
     from pv_gait.core.params import config_dir, load_params
-    from pv_gait.ros.graph import GraphConfig, GraphRun
 
     params_file = config_dir() / "paper.yaml"
     params = load_params(params_file)
