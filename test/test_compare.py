@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +15,7 @@ from pv_gait.tools.cli import main
 from pv_gait.tools.peers import PEERS, peers_available, run_peer
 
 MISSING = peers_available()
+HAS_AVX2 = " avx2" in Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else False
 
 
 def test_compare_reports_curves_greedy_scores_memory_and_plots(tmp_path):
@@ -54,6 +59,20 @@ def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer):
     second = result.policy(np.zeros(26, dtype=np.int8), (action,))
     third = result.policy(np.zeros(26, dtype=np.int8), (action, second))
     assert len({action, second, third}) == 3 and 0 <= min(second, third) and max(second, third) < 64
+
+
+@pytest.mark.skipif(MISSING is not None, reason=f"peer adapters not tested: {MISSING}")
+@pytest.mark.skipif(not HAS_AVX2, reason="the CPU has no AVX2: torch cannot take the pinned path")
+def test_a_peer_run_pins_torchs_cpu_path_whatever_the_process_was_started_with():
+    """An SB3 run computes on the pinned AVX2 path even in a process told to take the scalar one:
+    unpinned, a PPO run's curve depends on the CPU (docs/algorithm.md, "Baselines")."""
+    code = ("import torch, os\n"
+            "from pv_gait.tools.peers import pin_cpu_path\n"
+            "print(pin_cpu_path(), torch.backends.cpu.get_cpu_capability(), os.environ['MKL_CBWR'])\n")
+    env = {**os.environ, "ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["AVX2", "AVX2", "AVX2"], out.stdout + out.stderr
 
 
 def test_run_peer_rejects_unknown_names():

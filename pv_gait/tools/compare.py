@@ -275,7 +275,9 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
              f"repeated where it gained nothing), and plain = without it; steps to 90% = first step at which the "
              f"{CROSSING_WINDOW}-step moving average of the mean curve reaches 22.5; seconds = median wall clock "
              f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
-             f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds.", ""]
+             f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds. DQN and PPO compute "
+             f"on a pinned CPU path ({_cpu_path_text()}; docs/algorithm.md, \"Baselines\"): their runs are the "
+             f"same on every x86-64 machine with AVX2.", ""]
     for k in report["ks"]:
         lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
@@ -344,10 +346,16 @@ def run_compare(seeds: int, steps: int, ks: list[int], peers: list[str], tune_se
     return report
 
 
+def _cpu_path_text() -> str:
+    from pv_gait.tools.peers import CPU_PATH
+
+    return ", ".join(f"{key}={value}" for key, value in CPU_PATH.items())
+
+
 def _peer_versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {}
+    out = {"sb3_cpu_path": _cpu_path_text()}
     for dist in ("torch", "stable-baselines3", "xcsf", "gymnasium"):
         try:
             out[dist] = version(dist)

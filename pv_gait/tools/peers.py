@@ -14,7 +14,9 @@ greedy evaluation. Settings are documented in docs/compare.md.
 from __future__ import annotations
 
 import importlib.util
+import os
 import time
+import warnings
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any
@@ -28,6 +30,11 @@ from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import TaskConfig
 
 PEERS: tuple[str, ...] = ("dqn", "ppo", "xcs")
+#: The vector code path of torch's kernels and of MKL, pinned for every SB3 run. Their float sums
+#: differ between the AVX-512 and the AVX2 kernels, and a learning run amplifies the difference:
+#: unpinned, a run's curve depends on the CPU it ran on (docs/algorithm.md, "Baselines").
+#: AVX2 is the widest path every x86-64 server of the last decade has.
+CPU_PATH: dict[str, str] = {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"}
 #: DQN's replay buffer (SB3's default of 10^6 exceeds any run here; 50,000 holds a whole run).
 DQN_BUFFER = 50_000
 
@@ -101,7 +108,26 @@ def masked_argmax(scores: np.ndarray, exclude: Collection[int]) -> int:
     return int(np.argmax(scores))
 
 
+def pin_cpu_path() -> str:
+    """Pin torch's and MKL's code path to :data:`CPU_PATH` and return the one torch uses.
+
+    Both read it once, at their first use, so it holds only in a process that has not computed
+    with torch yet: every comparison run is a fresh process. Warns when torch took another path
+    (a CPU without AVX2, or torch already in use): such a run is still valid, but its numbers
+    can differ from those of a pinned run in the last digits and, over a run, more.
+    """
+    os.environ.update(CPU_PATH)
+    import torch
+
+    used = torch.backends.cpu.get_cpu_capability()
+    if used != CPU_PATH["ATEN_CPU_CAPABILITY"].upper():
+        warnings.warn(f"torch computes with {used}, not the pinned {CPU_PATH['ATEN_CPU_CAPABILITY'].upper()}: "
+                      "this run may not reproduce a pinned one", RuntimeWarning, stacklevel=2)
+    return used
+
+
 def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> PeerRun:
+    pin_cpu_path()
     import torch
     from stable_baselines3 import DQN, PPO
 
