@@ -89,12 +89,29 @@ def test_a_situation_where_every_command_is_barred_starts_over():
     assert guard.exclude(A) == ()
 
 
+def test_a_guard_watching_the_posture_sees_a_loop_that_a_random_sensor_hides():
+    """An irrelevant sensor that flips at every step makes every observation new: keyed on all the
+    features the guard never sees the robot come back; keyed on the watched ones (the posture) it
+    bars the command that came back, whatever the sensor says."""
+    flip = [np.array([True, False, k % 2 == 0]) for k in range(4)]  # posture A, then a random bit
+    everything, posture = LoopGuard(4), LoopGuard(4, watched=2)
+    for guard in (everything, posture):
+        guard.exclude(flip[0])
+        guard.record(flip[0], 3, 0.0)
+    assert everything.exclude(flip[1]) == () and everything.loops == 0
+    assert posture.exclude(flip[1]) == (3,) and posture.loops == 1
+    with pytest.raises(ValueError, match="fewer than the 2 watched"):
+        posture.exclude(np.array([True]))
+
+
 @pytest.mark.parametrize("bad", [0, -1, 2.5, True])
 def test_a_bad_size_or_reward_is_refused(bad):
     with pytest.raises(ValueError, match="n_actions must be an integer >= 1"):
         LoopGuard(bad)
     with pytest.raises(ValueError, match="memory must be an integer >= 1"):
         LoopGuard(4, bad)
+    with pytest.raises(ValueError, match="watched must be an integer >= 1"):
+        LoopGuard(4, watched=bad)
     with pytest.raises(ValueError, match="reward must be finite"):
         LoopGuard(4).record(A, 0, float("nan"))
 
@@ -174,3 +191,20 @@ def test_pr_excludes_a_point_of_a_partial_claim_and_the_full_claims_in_value_ord
     assert learner.greedy(f, (0b01, 0b11, 0b00)) == 0b10  # the empty rule's: the last one left
     with pytest.raises(ValueError, match="every action is excluded"):
         learner.greedy(f, (0, 1, 2, 3))
+
+
+def test_the_greedy_evaluation_guards_the_posture_so_irrelevant_features_do_not_hide_a_loop():
+    """`compare.evaluate` with 20 irrelevant features (a new observation at every step): a policy
+    that always lets every leg down changes nothing after the first step, and the guard bars it in
+    that posture; keyed on every feature the guard would never see the robot come back."""
+    from pv_gait.core.task import TaskConfig
+    from pv_gait.tools.compare import evaluate
+
+    asked: list[tuple[int, ...]] = []
+
+    def descend(obs: np.ndarray, exclude) -> int:
+        asked.append(tuple(exclude))
+        return next(a for a in range(64) if a not in exclude)  # 0: every leg descends
+
+    evaluate(descend, TaskConfig(n_irrelevant=20), seed=0, steps=10)
+    assert asked[0] == () and (0,) in asked[:4]

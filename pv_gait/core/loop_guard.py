@@ -7,7 +7,9 @@ nothing gained), or a command that changes nothing alternating with a vetoed
 one. Online, learning and the exploration noise break such loops; with
 learning off nothing does. The guard does what a robot's progress checker
 does (Nav2's, for instance) in the smallest form. When the robot is back in
-a situation it was in before (the same features) and no step since gained
+a situation it was in before (the same watched features: on the hexapod
+its posture, the 24 leg features, as a progress checker watches the pose,
+since irrelevant sensors make every observation new) and no step since gained
 any reward, it closed a loop: the command that brought it back is barred in
 the situation it was taken in, and the policy takes its next best command
 there. Bars add up while nothing is gained and are all lifted by the first
@@ -29,14 +31,18 @@ import numpy as np
 class LoopGuard:
     """The commands a deterministic policy must not take now, from what it did and gained since."""
 
-    def __init__(self, n_actions: int, memory: int = 256) -> None:
+    def __init__(self, n_actions: int, memory: int = 256, watched: "int | None" = None) -> None:
         """``n_actions``: the policy's commands (a situation where all are barred starts over);
         ``memory``: situations remembered (the most recent ones); a loop through more of them goes
-        unnoticed, which bounds the guard's memory on a robot that runs for days."""
-        for name, value in (("n_actions", n_actions), ("memory", memory)):
+        unnoticed, which bounds the guard's memory on a robot that runs for days; ``watched``: the
+        leading features that make a situation (the robot's posture, as a progress checker watches
+        the pose), None for all of them. Sensors that change at every step whatever the robot does
+        make every observation new, and a guard keyed on them never sees a loop."""
+        checked = {"n_actions": n_actions, "memory": memory} | ({} if watched is None else {"watched": watched})
+        for name, value in checked.items():
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        self.n_actions, self.memory = n_actions, memory
+        self.n_actions, self.memory, self.watched = n_actions, memory, watched
         self._visited: OrderedDict[bytes, int] = OrderedDict()  # situation -> step of its last visit
         self._barred: dict[bytes, set[int]] = {}  # situation -> commands barred there until progress
         self._previous: "tuple[bytes, int] | None" = None  # the last (situation, command) taken
@@ -49,7 +55,7 @@ class LoopGuard:
         """The commands not to take in ``features``, where the robot is now. Call it once per step,
         before acting: coming back to a situation without progress since bars the command that came
         back."""
-        key = np.asarray(features, dtype=bool).tobytes()
+        key = self._key(features)
         last = self._visited.get(key)
         if last is not None and self._progress < last and self._previous is not None:
             situation, command = self._previous
@@ -60,11 +66,20 @@ class LoopGuard:
             self.loops += 1
         return tuple(sorted(self._barred.get(key, ())))
 
+    def _key(self, features: np.ndarray) -> bytes:
+        """The situation ``features`` make: the watched ones."""
+        features = np.asarray(features, dtype=bool)
+        if self.watched is not None:
+            if features.shape[-1] < self.watched:
+                raise ValueError(f"{features.shape[-1]} features, fewer than the {self.watched} watched")
+            features = features[: self.watched]
+        return features.tobytes()
+
     def record(self, features: np.ndarray, action: int, reward: float) -> None:
         """The policy took ``action`` in ``features`` and received ``reward``."""
         if not np.isfinite(reward):
             raise ValueError(f"reward must be finite, got {reward!r}")
-        key = np.asarray(features, dtype=bool).tobytes()
+        key = self._key(features)
         self._visited.pop(key, None)
         self._visited[key] = self._steps
         while len(self._visited) > self.memory:

@@ -28,7 +28,7 @@ import numpy as np
 from rclpy.node import Node
 
 from hexapod_sim.model import N_ACTIONS
-from pv_gait.core.features import feature_names
+from pv_gait.core.features import N_LEG_FEATURES, feature_names
 from pv_gait.core.learners import KINDS, make_learner
 from pv_gait.core.learners.base import GreedyPolicy
 from pv_gait.core.params import parameter_specs, params_from_dict
@@ -336,7 +336,7 @@ class LearnerNode(Node):
         if self.learning or not hasattr(self.learner, "greedy"):
             return None
         if self._deployed is None or self._deployed.learner is not self.learner:  # a resumed or adapted learner
-            self._deployed = GreedyPolicy(self.learner)
+            self._deployed = GreedyPolicy(self.learner, watched=N_LEG_FEATURES)  # the posture (see evaluate)
         return self._deployed
 
     def _advance(self, step: int) -> None:

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.arms import BIN, CROSSING_WINDOW, FINAL_FRACTION, bin_rewards, final_means, steps_to_90pct
+from pv_gait.core.features import N_LEG_FEATURES
 from pv_gait.core.loop_guard import LoopGuard
 from pv_gait.core.runner import make_env, run
 from pv_gait.core.stats import mean_ci95
@@ -78,10 +79,13 @@ def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskCon
              steps: int = EVAL_STEPS, loop_guard: bool = True) -> float:
     """Average reward of ``policy(obs, exclude) -> action`` (the best action not in ``exclude``) over
     ``steps`` steps of ``task``, without learning; with ``loop_guard`` (the deployable policy) a
-    :class:`~pv_gait.core.loop_guard.LoopGuard` names the actions to exclude, else none are."""
+    :class:`~pv_gait.core.loop_guard.LoopGuard` names the actions to exclude, else none are. The guard
+    watches the robot's posture, the 24 leg features: irrelevant features are drawn anew at every step,
+    and keyed on them the guard would never see the robot come back (docs/algorithm.md, "The
+    deployable policy")."""
     env = make_env(task)
     obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed)
-    guard = LoopGuard(int(env.action_space.n)) if loop_guard else None
+    guard = LoopGuard(int(env.action_space.n), watched=N_LEG_FEATURES) if loop_guard else None
     total = 0.0
     for _ in range(steps):
         action = policy(obs, guard.exclude(obs) if guard is not None else ())
