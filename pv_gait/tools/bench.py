@@ -108,7 +108,6 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
     per-step latency is the interval between consecutive steps (one full
     robot -> features -> learner -> robot cycle).
     """
-
     config = GraphConfig(steps=steps + warmup, log_dir=log_dir, algorithm=algorithm, robot=robot,
                          domain_id=domain_id,
                          record=log_dir / "bag" if record else None, max_restarts=0, stall_timeout=60.0,

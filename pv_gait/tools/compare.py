@@ -280,8 +280,8 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
              f"{CROSSING_WINDOW}-step moving average of the mean curve reaches 22.5; seconds = median wall clock "
              f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
              f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds. DQN and PPO compute "
-             f"on a pinned CPU path ({_cpu_path_text()}; docs/algorithm.md, \"Baselines\"): their runs are the "
-             f"same on every x86-64 machine with AVX2.", ""]
+             f"on a pinned CPU path ({_cpu_path_text()}; docs/algorithm.md, \"Baselines\"), so that a run does "
+             f"not depend on the vector width of the CPU it ran on.", ""]
     for k in report["ks"]:
         lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
