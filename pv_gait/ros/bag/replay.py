@@ -49,6 +49,8 @@ def message_class(type_name: str) -> type:
 
 #: Default seconds between the writers seeing their readers and the first message.
 MATCH_SETTLE = 0.25
+#: Seconds the replay waits, after its last message, for the readers to acknowledge what it sent.
+ACK_TIMEOUT = 5.0
 
 
 def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = None, loop: bool = False,
@@ -66,6 +68,7 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
     import math
 
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.node import Node
 
     if not (math.isfinite(rate) and rate > 0):
@@ -112,6 +115,13 @@ def replay(bag: "str | Path", rate: float = 1.0, topics: "set[str] | None" = Non
                 published += 1
             if not loop:
                 break
+        # A reliable writer destroyed at once can take its last messages with it: wait until the
+        # readers have them (ros2 bag play's publishers outlive the playback the same way).
+        unacked = sorted(namespace + t for t, p in pubs.items()
+                         if not p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT)))
+        if unacked and not quiet:
+            print(f"pv-gait replay: not every message on {unacked} was acknowledged within {ACK_TIMEOUT:g} s",
+                  file=sys.stderr)
         if not quiet:
             print(f"replayed {published} messages from {bag} at rate {rate}")
         return published
