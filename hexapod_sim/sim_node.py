@@ -86,8 +86,10 @@ class HexapodSimNode(Node):
         self.state_file = Path(state_file) if state_file else None
         self.restarted = False
         self.run = contract.new_run_id()  # a restart from the state file continues the saved run
-        if self.state_file is not None and self.state_file.exists():
-            self._restore_state()
+        if self.state_file is not None:
+            if self.state_file.exists():
+                self._restore_state()
+            self._save_state()  # at once: a restart before the first periodic save keeps the run and its numbering
         self.vetoed = False
         self.episode_start = True
         self.executed = 0

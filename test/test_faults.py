@@ -55,8 +55,48 @@ def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_on
     others = dict(re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out))
     assert others["feature_detector"] == others["recorder"] == "0"
     assert others["hexapod_sim"] in ("0", "1")  # the step it was reporting may not reach the learner (IN_FLIGHT)
-    assert "(every step: the restarted recorder was handed what it missed)" in out
+    # every step in the bag, or only those older than the history a late recorder is handed
+    handover = re.search(r"bag: (\d+) of (\d+) steps recorded \((.*)\)", out)
+    assert handover is not None, out
+    recorded, published, how = int(handover[1]), int(handover[2]), handover[3]
+    assert "received again at step" in how, how  # the recorder's kill, and any heal
+    assert (recorded == published and how.startswith("every step")) or how.endswith("recorder is handed: ok"), how
     assert "result: every claim holds" in out
+
+
+def test_the_bag_claim_forgives_only_the_steps_older_than_what_a_late_recorder_is_handed(tmp_path):
+    """A recorder back 1,500 steps after its kill is handed the last 1,000: the 500 before may be
+    missing, and its unwritten backlog at the kill; nothing newer, nothing older."""
+    from rclpy.serialization import serialize_message
+
+    from pv_gait.ros import contract
+    from pv_gait.ros.bag.rosbag import BagWriter, qos_profiles_yaml
+    from pv_gait.tools.faults import BACKLOG_SLACK, HANDOVER_SLACK, Campaign, _handover
+
+    depth, t0, kill = contract.STEP_QOS.depth, 1_000_000_000_000, 3000
+    campaign = Campaign(inject_at=0, kill_steps=[(kill, "recorder")], repeats=1)
+    campaign.timeline = [(t0 + ms * 1_000_000, kill + ms // 4) for ms in range(0, 10_000, 10)]  # 250 steps/s
+    back = kill + 6000 // 4  # the first message of the new part, 6 s after the kill
+    writer = BagWriter(tmp_path / "part2")
+    writer.add_topic(contract.ODOMETRY, "nav_msgs/msg/Odometry", qos_profiles_yaml([]))
+    for k in range(back - depth + 1, back + 100):
+        writer.write(contract.ODOMETRY, serialize_message(contract.odometry_msg(k, 0.0)), t0 + 6_000_000_000 + k)
+    writer.close()
+    starts = [(kill, tmp_path / "part2")]
+    oldest = back - depth + 1
+
+    ok, line = _handover(campaign, set(), starts)
+    assert ok and f"stopped at step {kill}, received again at step {back}" in line
+    ok, line = _handover(campaign, set(range(kill - BACKLOG_SLACK, oldest)), starts)
+    assert ok and line.endswith("each beyond the history a restarted recorder is handed: ok)")
+    assert _handover(campaign, set(range(kill, oldest + HANDOVER_SLACK - 1)), starts)[0]
+    ok, line = _handover(campaign, set(range(kill, oldest)) | {back + 10}, starts)  # one lost after it was back
+    assert not ok and line.endswith(f"steps {back + 10} were not beyond a history: LOST)")
+    assert not _handover(campaign, {oldest + HANDOVER_SLACK}, starts)[0]
+    assert not _handover(campaign, {kill - BACKLOG_SLACK - 1}, starts)[0]  # long before the kill: a deaf recorder
+    assert not _handover(campaign, {1200}, [])[0]  # never restarted: nothing may be missing
+    assert _handover(campaign, set(), [])[0]
+    assert not _handover(campaign, {kill + 1}, [(kill, None)])[0]  # its next part unreadable
 
 
 def test_ros_soak_samples_every_node_and_reports_flat_memory(tmp_path):

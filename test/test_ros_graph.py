@@ -477,7 +477,7 @@ def test_a_stalled_run_says_which_side_went_quiet_and_what_each_node_was_doing(t
 
     hook = _FreezeLearner()
     config = GraphConfig(steps=100_000, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
-                         max_restarts=0, stall_timeout=15.0)  # start-up under load: seconds
+                         max_restarts=0, stall_timeout=15.0, heal_after=None)  # start-up under load: seconds
     with pytest.raises(RuntimeError) as stall, GraphRun(config, hook) as g:
         try:
             g.follow()
@@ -491,3 +491,38 @@ def test_a_stalled_run_says_which_side_went_quiet_and_what_each_node_was_doing(t
     for name in ("hexapod_sim", "feature_detector", "learner"):
         assert f"  {name}: running, 0 restarts, log {tmp_path / 'logs' / name}.log" in report
     assert "    | " in report  # the nodes' last log lines
+
+
+def test_a_frozen_graph_is_healed_by_starting_the_loops_nodes_again_and_the_run_completes(tmp_path):
+    """Every node alive and no step for heal_after seconds: the watcher stops the loop's nodes
+    and starts them again (the frozen DDS readers of docs/reliability.md; here a SIGSTOPped
+    learner stands in for them). The run goes on from where it was and completes."""
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    hook = _FreezeLearner()
+    (tmp_path / "runs").mkdir()
+    config = GraphConfig(steps=400, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                         record=tmp_path / "runs" / "healed", max_restarts=0, stall_timeout=60.0, heal_after=5.0,
+                         max_heals=1, learner={"checkpoint_every": 10})
+    with GraphRun(config, hook) as g:
+        log = g.follow()
+        g.wait(1.0)
+    parts = g.bags()
+    assert hook.frozen_at is not None and len(g.heals) == 1 and hook.frozen_at <= g.heals[0] <= hook.frozen_at + 1
+    assert log.last_step >= 400 and 399 in log.actions  # past the freeze, to the end
+    assert any("heal 1" in e for e in g.events)
+    assert all(p.restarts == 0 for p in g.processes)  # a heal is not a restart of a dead node
+    # the recorder was renewed too: its first part finalised, the second one started at the heal
+    assert [line.endswith("(finalised)") for line, _ in parts] == [True, True]
+    assert g.recorder_starts == [(g.heals[0], tmp_path / "runs" / "healed.part2")]
+    learner_log = (tmp_path / "logs" / "learner.log").read_text()
+    assert "resumed from" in learner_log  # its checkpoint (every 10 transitions) carried over
+    assert "restarted: continuing at step" in (tmp_path / "logs" / "hexapod_sim.log").read_text()
+
+
+def test_heal_after_and_max_heals_are_checked():
+    from pv_gait.ros.graph import GraphConfig
+
+    for bad in ({"heal_after": 0.0}, {"heal_after": -1.0}, {"max_heals": -1}):
+        with pytest.raises(ValueError, match="heal_after"):
+            GraphConfig(steps=10, log_dir=Path("unused"), **bad)

@@ -388,3 +388,48 @@ def test_a_failure_while_a_signal_shuts_the_context_down_is_told_from_a_crash():
         assert context_shutting_down(2.0)
     finally:
         rclpy.try_shutdown()
+
+
+_STUCK_NODE = """
+import sys, time
+from rclpy.node import Node
+from pv_gait.ros.node_support import run_node
+
+class StuckAtShutdown(Node):
+    def __init__(self):
+        super().__init__("stuck_at_shutdown")
+        self.timer = self.create_timer(0.05, self.tell)
+
+    def tell(self):
+        print("spinning", flush=True)  # the test signals the node only once it spins
+        self.timer.cancel()
+
+    def closing_report(self):
+        time.sleep(3600)  # a teardown that never ends
+
+sys.exit(run_node(StuckAtShutdown, []))
+"""
+
+
+def test_a_node_whose_shutdown_hangs_ends_itself_after_the_shutdown_limit():
+    """Nobody may be left to escalate (bringup killed): the node bounds its own shutdown."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from pv_gait.ros.node_support import SHUTDOWN_LIMIT
+
+    proc = subprocess.Popen([sys.executable, "-c", _STUCK_NODE], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "spinning", proc.stderr.read()
+        proc.send_signal(signal.SIGTERM)
+        start = time.monotonic()
+        proc.wait(timeout=SHUTDOWN_LIMIT + 20)
+        elapsed = time.monotonic() - start
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGALRM
+    assert SHUTDOWN_LIMIT - 1 < elapsed < SHUTDOWN_LIMIT + 10

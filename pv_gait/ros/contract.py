@@ -96,8 +96,9 @@ COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: Reader history of subscribers that watch a whole run (bringup's watcher, the
-#: recorder, the fault campaign, soaks): deep enough that a watcher that falls behind
-#: for minutes on a loaded machine loses nothing (DDS keeps receiving while Python is busy).
+#: recorder, the fault campaign, soaks), asked for so that a watcher that falls behind on a
+#: loaded machine loses nothing (DDS keeps receiving while Python is busy). Fast DDS keeps
+#: fewer: some 5,000 samples per reader (measured, docs/reliability.md), about 20 s of lockstep.
 MONITOR_DEPTH = 100_000
 
 #: The QoS each topic is offered with (publishers).

@@ -290,6 +290,12 @@ class GraphConfig:
     """Restarts allowed per node; one more death ends the run with RuntimeError."""
     stall_timeout: float = 30.0
     """Seconds without a new step after which the run fails."""
+    heal_after: "float | None" = 15.0
+    """Seconds without a new step, every node alive, after which the loop's nodes (all but the
+    recorder) are stopped cleanly and started again (docs/reliability.md, "frozen graph");
+    None: never. Counts towards ``stall_timeout`` only from the last heal on."""
+    max_heals: int = 3
+    """Heals allowed in one run; a stall after them fails the run."""
     progress: bool = False
     """Show a progress bar with the running average reward."""
     composed: bool = False
@@ -303,6 +309,8 @@ class GraphConfig:
             raise ValueError(f"robot must be one of {sorted(ROBOT_NODES.values())}, got {self.robot!r}")
         if self.steps < 1 or self.max_restarts < 0 or not self.stall_timeout > 0:
             raise ValueError("steps must be >= 1, max_restarts >= 0 and stall_timeout > 0")
+        if (self.heal_after is not None and not self.heal_after > 0) or self.max_heals < 0:
+            raise ValueError("heal_after must be > 0 (or None) and max_heals >= 0")
 
 
 class GraphRun:
@@ -335,6 +343,11 @@ class GraphRun:
         self.run: "str | None" = None
         self.recording = False
         self.events: list[str] = []
+        #: The watcher's step at each heal of a frozen graph.
+        self.heals: list[int] = []
+        #: (the watcher's step when the recorder stopped, the bag part it was started again on),
+        #: for every restart of the recorder (after its death or in a heal).
+        self.recorder_starts: list[tuple[int, Path]] = []
         self.bag_parts: list[Path] = []
         self.codes: dict[str, "int | None"] = {}
         self._stop_requested: list[int] = []
@@ -481,7 +494,11 @@ class GraphRun:
                 for proc in self.processes:
                     if not proc.alive:
                         self.restart(proc)
-                if time.monotonic() - last_change > timeout:
+                quiet = time.monotonic() - last_change
+                if self._may_heal(quiet):
+                    self.heal(quiet)
+                    last_change = time.monotonic()
+                elif quiet > timeout:
                     raise RuntimeError(stall_report(timeout, log, self.processes))
             # The commands reach the watcher on a reader of their own (transient local: all of
             # them, however late it matched the learner); give the last ones a moment to come in.
@@ -513,14 +530,47 @@ class GraphRun:
                                f"see {proc.log_path}")
         proc.restarts += 1
         if proc.name == "recorder":
-            argv = list(proc.argv)
-            k = next(i for i, a in enumerate(argv) if a.startswith("output:="))
-            base = argv[k].split(":=", 1)[1].rsplit(".part", 1)[0]
-            self.bag_parts.append(Path(argv[k].split(":=", 1)[1]))
-            argv[k] = f"output:={base}.part{proc.restarts + 1}"
-            proc.argv = argv
+            self._next_bag_part(proc)
         self.events.append(f"step {self.log.last_step}: {proc.name} exited (status {code}), restart {proc.restarts}")
         proc.start()
+
+    def _next_bag_part(self, recorder: NodeProcess) -> None:
+        """Point the recorder at a new bag part (``<bag>.part<n>``); the one it wrote is kept for
+        the end. ``recorder_starts`` notes the watcher's step when the old part ended."""
+        argv = list(recorder.argv)
+        k = next(i for i, a in enumerate(argv) if a.startswith("output:="))
+        base = argv[k].split(":=", 1)[1].rsplit(".part", 1)[0]
+        self.bag_parts.append(Path(argv[k].split(":=", 1)[1]))
+        argv[k] = f"output:={base}.part{len(self.bag_parts) + 1}"
+        recorder.argv = argv
+        self.recorder_starts.append((self.log.last_step, bag_part([recorder])))
+
+    def _may_heal(self, quiet: float) -> bool:
+        heal_after = self.config.heal_after
+        return (heal_after is not None and quiet > heal_after and len(self.heals) < self.config.max_heals
+                and all(p.alive for p in self.processes))
+
+    def heal(self, quiet: float) -> None:
+        """Renew every DDS participant of the run: every node alive and no step for ``quiet``
+        seconds is a frozen graph (readers that stopped receiving, docs/reliability.md; the
+        deaf ones were the loop's, the watcher's and the recorder's, also towards writers that
+        were new). Every node is stopped cleanly (the learner saves its checkpoint, the recorder
+        finalises its part) and started again, the robot continuing its numbering from its state
+        file and the recorder on a new part; the watcher gets a new participant. The new readers
+        are handed what they missed from the writers' transient-local history."""
+        self.heals.append(self.log.last_step)
+        self.events.append(f"step {self.log.last_step}: no step for {quiet:.0f} s with every node alive; stopping "
+                           f"and starting {', '.join(p.name for p in self.processes)} and the watcher "
+                           f"(heal {len(self.heals)})")
+        print(f"\n{self.events[-1]}", file=sys.stderr, flush=True)
+        self._close_watcher()
+        stop_graph(self.processes)
+        order = {"recorder": 0, "feature_detector": 2, "learner": 3}  # as at the start; the robot: 1
+        for proc in sorted(self.processes, key=lambda p: order.get(p.name, 1)):
+            if proc.name == "recorder":
+                self._next_bag_part(proc)
+            proc.start()
+        self._open_watcher()
 
     def process(self, name: str) -> NodeProcess:
         """The process of node ``name``."""

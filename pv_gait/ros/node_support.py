@@ -9,6 +9,7 @@ clear line instead of a traceback.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -315,6 +316,12 @@ def warn_once(node: Node, key: str, text: str) -> None:
 
 
 #: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
+#: Seconds a node may take to stop once its spin ended (closing report, node and executor
+#: teardown); then SIGALRM ends the process. As launch escalates to SIGKILL, but from inside:
+#: a node whose bringup died (SIGKILL, PR_SET_PDEATHSIG) has nobody left to escalate, and once
+#: in CI (2026-12-20) a node was still alive 15 s after such a death.
+SHUTDOWN_LIMIT = 10
+
 EXECUTOR_ENV = "PV_GAIT_EXECUTOR"
 EXECUTORS = ("lean", "rclpy")
 
@@ -482,6 +489,7 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
         if not context_shutting_down():
             raise
     finally:
+        signal.alarm(SHUTDOWN_LIMIT)  # default action: the process ends, whatever holds it
         for node in reversed(nodes):
             report = getattr(node, "closing_report", None)
             if report is not None:
@@ -494,4 +502,5 @@ def run_nodes(factories: "list[Callable[[], Node]]", args: "list[str] | None" = 
                   f"{', '.join(sorted(local.topics)) or 'no topic'}", file=sys.stderr, flush=True)
         intra_process.activate(None)
         rclpy.try_shutdown()
+        signal.alarm(0)
     return status

@@ -34,7 +34,8 @@ def cmd_bringup(args: argparse.Namespace) -> int:
     config = GraphConfig(steps=args.steps, log_dir=log_dir, seed=seed, algorithm=algorithm, params_file=params_file,
                          mode=args.mode, robot=ROBOT_NODES[args.robot], domain_id=args.domain_id,
                          record=None if args.no_record else Path(args.runs_dir) / stamp, max_restarts=args.max_restarts,
-                         stall_timeout=args.stall_timeout, progress=not args.quiet, composed=args.composed)
+                         stall_timeout=args.stall_timeout, heal_after=args.heal_after or None, progress=not args.quiet,
+                         composed=args.composed)
     graph = GraphRun(config)
     layout = "one container process" if args.composed else "one process per node"
     print(f"pv-gait bringup: {algorithm}, seed {seed}, {args.steps} steps, {args.mode} mode, {config.robot} "

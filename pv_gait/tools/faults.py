@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.steplog import StepLog
-from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook
+from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook, bag_part
 from pv_gait.tools.args import graph_run_options, graph_steps, positive_int
 
 #: Which node consumes (and must reject) each input topic.
@@ -53,6 +53,12 @@ KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner
 #: the bag without the learner's answer). The restarted robot starts a new episode, so k
 #: cannot come back.
 IN_FLIGHT = {"hexapod_sim": 1}
+#: Steps the watcher's timeline may lag behind the robot when the restarted recorder receives
+#: its first message (the watcher hears each step a little after the recorder; 10 ms samples).
+HANDOVER_SLACK = 50
+#: Steps before its kill that a recorder may not have written yet: its open chunk (some 26 steps
+#: of 64 KiB) and the messages DDS had received but Python had not taken (some 2 s of lockstep).
+BACKLOG_SLACK = 500
 
 
 def adversarial_inputs(step: int, n_irrelevant: int = 0) -> list[tuple[str, Any]]:
@@ -171,6 +177,10 @@ class Campaign(WatchHook):
     injected_time: float = 0.0
     faults: list[Fault] = field(default_factory=list)
     phase: str = "warmup"
+    heals_seen: int = 0
+    timeline: list[tuple[int, int]] = field(default_factory=list)
+    """(wall-clock ns, the watcher's newest step) every 10 ms: which step the robot was at when
+    a restarted recorder received its first message."""
 
     def attach(self, node: Any) -> None:
         from pv_gait.ros import contract
@@ -192,6 +202,10 @@ class Campaign(WatchHook):
 
     def tick(self, graph: GraphRun) -> None:
         log, now = graph.log, time.monotonic()
+        if len(graph.heals) > self.heals_seen:
+            self.heals_seen = len(graph.heals)
+            if self.phase in ("warmup", "settle"):  # restarted consumers count afresh: inject again
+                self.phase, self.tried, self.rejected, self.baseline = "warmup", {}, {}, None
         if self.phase == "warmup" and log.last_step >= self.inject_at and set(CONSUMERS.values()) <= set(self.rejected):
             self.baseline = dict(self.rejected)
             for _ in range(self.repeats):
@@ -212,6 +226,15 @@ class Campaign(WatchHook):
                         proc.proc.kill()
                         proc.proc.wait(10)
                     break
+
+        wall = time.time_ns()  # the clock of the recorder's log times
+        if not self.timeline or wall - self.timeline[-1][0] >= 10_000_000:
+            self.timeline.append((wall, log.last_step))
+
+    def step_at(self, wall_ns: int) -> "int | None":
+        """The watcher's newest step at wall-clock time ``wall_ns`` (None: before the timeline)."""
+        before = [step for t, step in self.timeline if t <= wall_ns]
+        return before[-1] if before else None
 
     def _earliest(self) -> int:
         """Kills come at least KILL_SPACING steps apart, however late the previous one was."""
@@ -248,7 +271,7 @@ def run_campaign(args: argparse.Namespace) -> int:
                          params_file=params_file, domain_id=args.domain_id, record=Path(args.runs_dir) / f"fault-{stamp}",
                          learner={"checkpoint_every": args.checkpoint_every},
                          max_restarts=max(args.max_restarts, KILL_ORDER.count("learner")),
-                         stall_timeout=args.stall_timeout, progress=not args.quiet)
+                         stall_timeout=args.stall_timeout, heal_after=args.heal_after or None, progress=not args.quiet)
     print(f"pv-gait fault: {args.steps} lockstep steps, checkpoint every {args.checkpoint_every}, inputs at step "
           f"{args.inject_at}, kills at " + ", ".join(f"{n}@{s}" for s, n in kill_steps) + f"; logs in {log_dir}")
     with GraphRun(config, hook=campaign) as graph:
@@ -264,13 +287,16 @@ def run_campaign(args: argparse.Namespace) -> int:
         fault.survived = proc.restarts >= 1 and following - fault.step >= RECOVERY_STEPS
         # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
         fault.after = campaign.sample(before=kill_times[i + 1]) if i + 1 < len(kill_times) else final
-    return _print_summary(args, campaign, log, final_gap, graph.codes, graph.bags(),
+    parts = graph.bags()
+    readable = dict(zip([*graph.bag_parts, bag_part(graph.processes)], (r for _, r in parts)))
+    starts = [(down, readable.get(part)) for down, part in graph.recorder_starts]
+    return _print_summary(args, campaign, log, final_gap, graph.codes, parts, starts, graph.heals,
                           (log_dir / "learner.log").read_text(errors="replace"))
 
 
 def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, final_gap: int,
-                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]], learner_log: str) -> int:
-    from pv_gait.ros import contract
+                   codes: dict[str, "int | None"], parts: list[tuple[str, "Path | None"]],
+                   starts: list[tuple[int, "Path | None"]], heals: list[int], learner_log: str) -> int:
     from pv_gait.ros.bag.reading import load_run
 
     ok = True
@@ -279,17 +305,25 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
     survived = sum(f.survived for f in campaign.faults)
     print(f"faults injected: {len(campaign.faults)} SIGKILLs; survived: {survived} (restarted, and the run went on)")
     ok &= survived == len(campaign.faults) == len(KILL_ORDER)
-    allowed_total = 0
+    heal_cost = args.checkpoint_every + 1  # a learner stuck in the freeze may need SIGKILL; the robot's step in flight
+    print(f"graph heals: {len(heals)}" + (f" (frozen at step {', '.join(map(str, heals))} with every node alive: every "
+                                          f"node and the watcher stopped and started; each may cost {heal_cost})"
+                                          if heals else ""))
+    allowed_total = heal_cost * sum(h < campaign.faults[0].step for h in heals) if campaign.faults else 0
     resumed = [int(m) for m in re.findall(r"resumed from .*: (\d+) transitions learned before", learner_log)]
-    for f in campaign.faults:
-        allowed = args.checkpoint_every if f.node == "learner" else IN_FLIGHT.get(f.node, 0)
+    for i, f in enumerate(campaign.faults):
+        until = campaign.faults[i + 1].step if i + 1 < len(campaign.faults) else log.last_step + 1
+        healed = sum(f.step <= h < until for h in heals)
+        allowed = (args.checkpoint_every if f.node == "learner" else IN_FLIGHT.get(f.node, 0)) + heal_cost * healed
         allowed_total += allowed
         lost = f.lost(log)
         within = lost is not None and 0 <= lost <= allowed
         ok &= within
         note = ""
-        if f.node == "learner" and resumed:
+        if f.node == "learner" and resumed and not heals:  # a heal resumes the learner too: no pairing then
             note = f"; resumed from a checkpoint of {resumed.pop(0)} transitions"
+        if healed:
+            note += f"; {healed} heal(s) after it"
         print(f"  {f.node:>16} killed (watcher at step {f.step:>6}): learned transitions lost {lost} "
               f"(allowed {allowed}: {'ok' if within else 'EXCEEDED'}{note})")
     tried = sum(campaign.tried.values())
@@ -299,9 +333,10 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
     for node in sorted(expected):
         print(f"  {node:>16}: tried {expected[node]}, rejected {rejected.get(node, 0)}")
         ok &= rejected.get(node, 0) == expected[node]
+    in_flight = sum(IN_FLIGHT.get(f.node, 0) for f in campaign.faults)
     print(f"steps lost: {final_gap} learned transitions in all; allowed: {allowed_total} "
           f"({KILL_ORDER.count('learner')} learner kills x {args.checkpoint_every}, robot kills' steps in flight "
-          f"{allowed_total - KILL_ORDER.count('learner') * args.checkpoint_every}); "
+          f"{in_flight}" + (f", {len(heals)} heals x {heal_cost}" if heals else "") + "); "
           f"{'ok' if final_gap <= allowed_total else 'EXCEEDED'}")
     ok &= final_gap <= allowed_total
     recorded: set[int] = set()
@@ -312,14 +347,57 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
         else:
             recorded |= set(load_run(readable).odometry)  # the steps whose odometry is in the bag
     missing = set(log.odometry) - recorded
-    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded"
-          + (f" ({len(missing)} missing: published while the recorder was down, beyond its "
-             f"{contract.STEP_QOS.depth}-message transient-local history)" if missing else
-             " (every step: the restarted recorder was handed what it missed)"))
-    ok &= not missing
+    handed, line = _handover(campaign, missing, starts)
+    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded" + line)
+    ok &= handed
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
     return 0 if ok else 1
+
+
+def _handover(campaign: Campaign, missing: set[int], starts: list[tuple[int, "Path | None"]]) -> tuple[bool, str]:
+    """Whether the bag lost only what transient local cannot hand over, and the line that says so.
+
+    ``starts``: for each restart of the recorder (after its kill, or in a heal), the watcher's
+    step when it stopped and the readable bag part it was started again on. A restarted
+    recorder is handed the last ``STEP_QOS.depth`` steps published before its reader matched,
+    which is when it received its first message. Lockstep runs some 250 steps/s and a recorder
+    restart takes seconds, so on a loaded machine it may come back more than ``depth`` steps
+    after its kill: then the oldest steps of its downtime are beyond the history (seen in CI,
+    2026-12-20: 368 steps). Those may be missing, and what it had not yet written when it was
+    killed (``BACKLOG_SLACK``); nothing else. ``HANDOVER_SLACK`` covers the watcher's lag."""
+    from pv_gait.ros import contract
+    from pv_gait.ros.bag.rosbag import read_messages
+
+    depth = contract.STEP_QOS.depth
+    windows, told = [], []
+    for down, part in starts:
+        first = next(iter(read_messages(part, {contract.ODOMETRY})), None) if part is not None else None
+        back = None if first is None else campaign.step_at(first.log_time_ns)
+        if back is None:
+            told.append(f"the recorder stopped at step {down} and its next part holds no odometry")
+            continue
+        windows.append((down - BACKLOG_SLACK, back - depth + 1 + HANDOVER_SLACK))
+        told.append(f"the recorder stopped at step {down}, received again at step {back} and was handed the last "
+                    f"{depth} steps, from {back - depth + 1}")
+    restarts = "; ".join(told) or "the recorder was never restarted"
+    if not missing:
+        return True, f" (every step: {restarts})"
+    beyond = {k for k in missing if not any(low <= k < high for low, high in windows)}
+    return not beyond, (f" ({len(missing)} missing, steps {_spans(missing)}: {restarts}; "
+                        + (f"steps {_spans(beyond)} were not beyond a history: LOST)" if beyond else
+                           "each beyond the history a restarted recorder is handed: ok)"))
+
+
+def _spans(steps: set[int]) -> str:
+    """Steps as runs of consecutive numbers: ``{3, 4, 5, 9}`` -> ``"3-5, 9"``."""
+    spans: list[list[int]] = []
+    for step in sorted(steps):
+        if spans and step == spans[-1][1] + 1:
+            spans[-1][1] = step
+        else:
+            spans.append([step, step])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in spans)
 
 
 def cmd_fault(args: argparse.Namespace) -> int:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import platform
+import subprocess
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,9 +22,42 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]], align: 
 
 
 def software_versions() -> dict[str, str]:
-    """Versions of what produced the numbers."""
+    """Versions of what produced the numbers, and where: the CPU and its vector extensions
+    (numpy's and torch's kernels round differently on AVX2 and AVX-512) and the source tree
+    (commit, and whether it had uncommitted changes)."""
     import matplotlib
 
-
     return {"pv_gait": __version__, "python": platform.python_version(), "numpy": np.__version__,
-            "matplotlib": matplotlib.__version__, "machine": platform.machine(), "system": platform.system()}
+            "matplotlib": matplotlib.__version__, "machine": platform.machine(), "system": platform.system(),
+            **cpu_description(), **source_tree()}
+
+
+def cpu_description(cpuinfo: "Path" = Path("/proc/cpuinfo")) -> dict[str, str]:
+    """The CPU model and the widest vector extensions numpy dispatches to ("unknown" off Linux)."""
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return {"cpu": "unknown", "cpu_vector": "unknown"}
+    fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
+    model = next((v.strip() for k, v in fields.items() if k.strip() == "model name"), "unknown")
+    flags = set(next((v.split() for k, v in fields.items() if k.strip() == "flags"), []))
+    vector = [name for name in ("avx512f", "avx2", "avx", "sse4_2") if name in flags]
+    return {"cpu": model, "cpu_vector": vector[0] if vector else "none"}
+
+
+def source_tree(root: "Path | None" = None) -> dict[str, str]:
+    """The git commit of the source tree and "clean" or "dirty" ("unknown" for an installed copy)."""
+    root = root or Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> "str | None":
+        try:
+            done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout if done.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return {"git_commit": "unknown", "git_tree": "unknown"}
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"git_commit": commit.strip(), "git_tree": "unknown" if status is None else ("dirty" if status.strip() else "clean")}

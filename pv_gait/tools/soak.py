@@ -90,7 +90,7 @@ def ros_soak(args: argparse.Namespace) -> int:
     config = GraphConfig(steps=args.steps, log_dir=Path(args.log_dir or Path(".ros") / "soak" / stamp), seed=args.seed,
                          algorithm=params.algorithm, params_file=params_file, domain_id=args.domain_id,
                          record=Path(args.runs_dir) / f"soak-{stamp}", max_restarts=args.max_restarts,
-                         stall_timeout=args.stall_timeout, progress=not args.quiet)
+                         stall_timeout=args.stall_timeout, heal_after=args.heal_after or None, progress=not args.quiet)
     with GraphRun(config, hook=sampler) as graph:
         log = graph.follow()
     names = list(sampler.samples[0][2]) if sampler.samples else []
