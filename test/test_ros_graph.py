@@ -526,3 +526,55 @@ def test_heal_after_and_max_heals_are_checked():
     for bad in ({"heal_after": 0.0}, {"heal_after": -1.0}, {"max_heals": -1}):
         with pytest.raises(ValueError, match="heal_after"):
             GraphConfig(steps=10, log_dir=Path("unused"), **bad)
+
+
+def test_shm_cleaning_removes_only_the_files_of_dead_owners(tmp_path):
+    import fcntl
+
+    from pv_gait.ros.graph import clean_shm_zombies
+
+    old = time.time() - 60
+    for base in ("fastrtps_port7003", "fastrtps_port7004", "fastrtps_feedbeef", "fastrtps_port7005"):
+        (tmp_path / base).write_bytes(b"segment")
+    for name in ("fastrtps_port7003_el", "fastrtps_port7004_el", "sem.fastrtps_port7004_mutex"):
+        (tmp_path / name).write_bytes(b"")
+    for f in tmp_path.iterdir():
+        if f.name != "fastrtps_port7005":  # 7005: just created, its owner may not hold its lock yet
+            os.utime(f, (old, old))
+    live = os.open(tmp_path / "fastrtps_port7003_el", os.O_RDWR)
+    fcntl.flock(live, fcntl.LOCK_EX)  # 7003's owner is alive
+    try:
+        removed = clean_shm_zombies(tmp_path)
+    finally:
+        os.close(live)
+    assert sorted(removed) == ["fastrtps_feedbeef", "fastrtps_port7004", "fastrtps_port7004_el",
+                               "sem.fastrtps_port7004_mutex"]
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["fastrtps_port7003", "fastrtps_port7003_el",
+                                                          "fastrtps_port7005"]
+
+
+def test_a_killed_participants_shared_memory_is_cleaned_and_a_live_ones_is_kept():
+    """The real thing: Fast DDS's files of a live rclpy process survive the cleaning; after its
+    SIGKILL they are zombies and go."""
+    from pv_gait.ros.graph import SHM_DIR, clean_shm_zombies
+
+    child = subprocess.Popen([sys.executable, "-c", "import rclpy, sys, time\nfrom rclpy.node import Node\n"
+                              "rclpy.init(); n = Node('shm_owner'); print('up', flush=True); time.sleep(60)"],
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "up"
+        time.sleep(2.5)  # older than the cleaning's 2 s of grace
+        own = {line.split()[-1] for line in Path(f"/proc/{child.pid}/maps").read_text().splitlines()
+               if str(SHM_DIR / "fastrtps_") in line}
+        assert own, "the participant maps no Fast DDS segment"
+        clean_shm_zombies()
+        assert all(Path(f).exists() for f in own)  # alive: kept
+        child.kill()
+        child.wait()
+        time.sleep(2.5)
+        removed = clean_shm_zombies()
+        assert {str(SHM_DIR / name) for name in removed} >= own
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()

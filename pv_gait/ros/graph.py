@@ -20,6 +20,7 @@ run the graph through it.
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import math
 import os
 import signal
@@ -88,6 +89,7 @@ class NodeProcess:
     restarts: int = 0
 
     def start(self) -> None:
+        clean_shm_zombies()  # a killed predecessor's ports would be taken over as they are
         log = self.log_path.open("ab")
         self.proc = subprocess.Popen(self.argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
@@ -196,6 +198,50 @@ def bag_part(processes: list[NodeProcess]) -> Path:
     """The bag directory the recorder process is writing now."""
     rec = next(p for p in processes if p.name == "recorder")
     return Path(next(a for a in rec.argv if a.startswith("output:=")).split(":=", 1)[1])
+
+
+#: Where Fast DDS keeps its shared-memory segments and ports.
+SHM_DIR = Path("/dev/shm")
+
+
+def clean_shm_zombies(shm_dir: Path = SHM_DIR) -> list[str]:
+    """Remove the Fast DDS shared-memory files of processes that died, as ``fastdds shm clean``
+    does; returns the names removed. Every segment and port ``fastrtps_<x>`` has a lock file
+    ``fastrtps_<x>_el`` that its live owner holds (flock): one without it, or whose lock can be
+    taken, is a zombie (files younger than 2 s are left: they may be being created).
+
+    A node killed with SIGKILL leaves its files behind. Its shared-memory port numbers
+    (7000 + k for every participant, whatever its ROS_DOMAIN_ID) are then taken over by the
+    next participant that starts, on top of the dead one's state, while its peers still send
+    to it; graphs froze with every node alive after such kills (docs/reliability.md). The graph
+    run cleans before it starts or restarts a node."""
+    removed: list[str] = []
+    now = time.time()
+    for segment in sorted(shm_dir.glob("fastrtps_*")):
+        if segment.name.endswith(("_el", "_sl")):
+            continue
+        lock = shm_dir / f"{segment.name}_el"
+        try:
+            if now - max(segment.stat().st_mtime, lock.stat().st_mtime if lock.exists() else 0.0) < 2.0:
+                continue
+            fd = os.open(lock, os.O_RDWR) if lock.exists() else None
+        except OSError:
+            continue
+        try:
+            if fd is not None:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # held by a live owner: raises
+        except OSError:
+            os.close(fd)
+            continue
+        for name in (segment.name, f"sem.{segment.name}_mutex", f"{segment.name}_sl", lock.name):  # the lock last
+            try:
+                (shm_dir / name).unlink()
+                removed.append(name)
+            except FileNotFoundError:
+                pass
+        if fd is not None:
+            os.close(fd)
+    return removed
 
 
 def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
