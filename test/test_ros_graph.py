@@ -572,8 +572,8 @@ def test_a_killed_participants_shared_memory_is_cleaned_and_a_live_ones_is_kept(
         child.kill()
         child.wait()
         time.sleep(2.5)
-        removed = clean_shm_zombies()
-        assert {str(SHM_DIR / name) for name in removed} >= own
+        clean_shm_zombies()
+        assert not any(Path(f).exists() for f in own)  # dead: gone (another graph run may have cleaned first)
     finally:
         if child.poll() is None:
             child.kill()
