@@ -553,6 +553,22 @@ def test_shm_cleaning_removes_only_the_files_of_dead_owners(tmp_path):
                                                           "fastrtps_port7005"]
 
 
+def _lock_held(path: str) -> bool:
+    import fcntl
+
+    try:
+        fd = os.open(path, os.O_RDWR)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
 def test_a_killed_participants_shared_memory_is_cleaned_and_a_live_ones_is_kept():
     """The real thing: Fast DDS's files of a live rclpy process survive the cleaning; after its
     SIGKILL they are zombies and go."""
@@ -564,16 +580,20 @@ def test_a_killed_participants_shared_memory_is_cleaned_and_a_live_ones_is_kept(
     try:
         assert child.stdout.readline().strip() == "up"
         time.sleep(2.5)  # older than the cleaning's 2 s of grace
-        own = {line.split()[-1] for line in Path(f"/proc/{child.pid}/maps").read_text().splitlines()
-               if str(SHM_DIR / "fastrtps_") in line}
+        mapped = [line.split(maxsplit=5)[-1] for line in Path(f"/proc/{child.pid}/maps").read_text().splitlines()]
+        own = {f for f in mapped if f.startswith(str(SHM_DIR / "fastrtps_")) and not f.endswith("(deleted)")}
         assert own, "the participant maps no Fast DDS segment"
+        inodes = {f: os.stat(f).st_ino for f in own}
         clean_shm_zombies()
-        assert all(Path(f).exists() for f in own)  # alive: kept
+        assert all(Path(f).exists() and os.stat(f).st_ino == inodes[f] for f in own)  # alive: kept
         child.kill()
         child.wait()
         time.sleep(2.5)
         clean_shm_zombies()
-        assert not any(Path(f).exists() for f in own)  # dead: gone (another graph run may have cleaned first)
+        # dead: gone. A live participant of another graph may have taken the same port number since
+        # (ports 7000 + k are shared by every domain), as a new file or the old one: then it holds its lock.
+        left = [f for f in own if Path(f).exists() and os.stat(f).st_ino == inodes[f]]
+        assert all(_lock_held(f"{f}_el") for f in left), left
     finally:
         if child.poll() is None:
             child.kill()
