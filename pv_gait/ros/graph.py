@@ -213,8 +213,8 @@ def clean_shm_zombies(shm_dir: Path = SHM_DIR) -> list[str]:
     A node killed with SIGKILL leaves its files behind. Its shared-memory port numbers
     (7000 + k for every participant, whatever its ROS_DOMAIN_ID) are then taken over by the
     next participant that starts, on top of the dead one's state, while its peers still send
-    to it; graphs froze with every node alive after such kills (docs/reliability.md). The graph
-    run cleans before it starts or restarts a node."""
+    to it. The graph run cleans before it starts or restarts a node. It was a suspect of the
+    graph freezes; cleaning did not lower their rate (docs/reliability.md)."""
     removed: list[str] = []
     now = time.time()
     for segment in sorted(shm_dir.glob("fastrtps_*")):
@@ -337,9 +337,9 @@ class GraphConfig:
     stall_timeout: float = 30.0
     """Seconds without a new step after which the run fails."""
     heal_after: "float | None" = 15.0
-    """Seconds without a new step, every node alive, after which the loop's nodes (all but the
-    recorder) are stopped cleanly and started again (docs/reliability.md, "frozen graph");
-    None: never. Counts towards ``stall_timeout`` only from the last heal on."""
+    """Seconds without a new step, every node alive, after which every node and the watcher are
+    stopped cleanly and started again (:meth:`GraphRun.heal`; docs/reliability.md, "frozen
+    graph"); None: never. ``stall_timeout`` counts from the last heal on."""
     max_heals: int = 3
     """Heals allowed in one run; a stall after them fails the run."""
     progress: bool = False
