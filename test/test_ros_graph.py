@@ -502,8 +502,8 @@ def test_a_frozen_graph_is_healed_by_starting_the_loops_nodes_again_and_the_run_
     hook = _FreezeLearner()
     (tmp_path / "runs").mkdir()
     config = GraphConfig(steps=400, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
-                         record=tmp_path / "runs" / "healed", max_restarts=0, stall_timeout=60.0, heal_after=5.0,
-                         max_heals=1, learner={"checkpoint_every": 10})
+                         record=tmp_path / "runs" / "healed", max_restarts=0, stall_timeout=60.0, heal_after=10.0,
+                         max_heals=1, learner={"checkpoint_every": 10})  # 10 s: longer than a loaded start-up
     with GraphRun(config, hook) as g:
         log = g.follow()
         g.wait(1.0)
