@@ -260,13 +260,13 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
     the learner, so neither the watcher nor the recorder misses a step."""
     by_name = {p.name: p for p in processes}
     robot = next(p for p in processes if is_robot(p.name) or p.name == "container")
-    for name in ("recorder", robot.name, "feature_detector"):
-        if name in by_name:
-            by_name[name].start()
+    first = [by_name[name] for name in ("recorder", robot.name, "feature_detector") if name in by_name]
+    for proc in first:
+        proc.start()
     deadline = time.monotonic() + timeout
     while not step0_seen():
         spin_once()
-        dead = [p.name for p in processes if p.proc is not None and not p.alive]
+        dead = [p.name for p in first if not p.alive]  # the learner may be a stopped one, to start next
         if dead:
             raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {robot.log_path.parent}")
         if time.monotonic() > deadline:
@@ -500,11 +500,8 @@ class GraphRun:
     # -- the run --------------------------------------------------------------------------------
     def __enter__(self) -> "GraphRun":
         self._open_watcher()
-        recording = self.config.record is not None
         try:
-            start_graph(self.processes, self.spin_once,
-                        lambda: bool(self.log.odometry.keys() & self.log.vetoed.keys())
-                        and (self.recording or not recording))
+            start_graph(self.processes, self.spin_once, lambda: self._robot_up(after=-1))
         except BaseException:
             self.__exit__(None, None, None)
             raise
@@ -591,6 +588,12 @@ class GraphRun:
         recorder.argv = argv
         self.recorder_starts.append((self.log.last_step, bag_part([recorder])))
 
+    def _robot_up(self, after: int) -> bool:
+        """The watcher has a step after ``after`` reported in full (odometry and stability), and the
+        recorder, if any, reported that it records: the learner may start (:func:`start_graph`)."""
+        reported = self.log.odometry.keys() & self.log.vetoed.keys()
+        return any(step > after for step in reported) and (self.recording or self.config.record is None)
+
     def _may_heal(self, quiet: float) -> bool:
         heal_after = self.config.heal_after
         return (heal_after is not None and quiet > heal_after and len(self.heals) < self.config.max_heals
@@ -602,8 +605,10 @@ class GraphRun:
         deaf ones were the loop's, the watcher's and the recorder's, also towards writers that
         were new). Every node is stopped cleanly (the learner saves its checkpoint, the recorder
         finalises its part) and started again, the robot continuing its numbering from its state
-        file and the recorder on a new part; the watcher gets a new participant. The new readers
-        are handed what they missed from the writers' transient-local history."""
+        file and the recorder on a new part; the watcher gets a new participant first. They start as
+        at the beginning (:func:`start_graph`: the learner last, once the robot's next step is
+        reported and the recorder records). The new readers are handed what they missed from the
+        writers' transient-local history."""
         self.heals.append(self.log.last_step)
         self.events.append(f"step {self.log.last_step}: no step for {quiet:.0f} s with every node alive; stopping "
                            f"and starting {', '.join(p.name for p in self.processes)} and the watcher "
@@ -611,12 +616,12 @@ class GraphRun:
         print(f"\n{self.events[-1]}", file=sys.stderr, flush=True)
         self._close_watcher()
         stop_graph(self.processes)
-        order = {"recorder": 0, "feature_detector": 2, "learner": 3}  # as at the start; the robot: 1
-        for proc in sorted(self.processes, key=lambda p: order.get(p.name, 1)):
+        for proc in self.processes:
             if proc.name == "recorder":
                 self._next_bag_part(proc)
-            proc.start()
+        self.recording = False  # the new recorder reports afresh
         self._open_watcher()
+        start_graph(self.processes, self.spin_once, lambda: self._robot_up(after=self.heals[-1]))
 
     def process(self, name: str) -> NodeProcess:
         """The process of node ``name``."""
@@ -626,7 +631,12 @@ class GraphRun:
         """Every bag part of the run with a report line, interrupted parts recovered (after the run)."""
         if self.config.record is None:
             return []
-        return finish_bag_parts(self.bag_parts + [bag_part(self.processes)])
+        return finish_bag_parts(self.part_paths)
+
+    @property
+    def part_paths(self) -> list[Path]:
+        """The bag parts of the run in order, the one being written last (a recorded run only)."""
+        return self.bag_parts + [bag_part(self.processes)]
 
     @property
     def failed_nodes(self) -> dict[str, "int | None"]:

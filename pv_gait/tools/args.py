@@ -89,8 +89,9 @@ def graph_run_options(command: str, stall_timeout: float, what: str = "") -> arg
     p.add_argument("--stall-timeout", type=positive_seconds, default=stall_timeout,
                    help="give up after this many seconds without progress (default %(default)s)")
     p.add_argument("--heal-after", type=nonnegative_seconds, default=15.0,
-                   help="stop and start the loop's nodes after this many seconds without progress while every node "
-                        "is alive, at most 3 times (a frozen graph, docs/reliability.md); 0: never (default %(default)s)")
+                   help="stop and start every node and the watcher after this many seconds without progress while "
+                        "every node is alive, at most 3 times (a frozen graph, docs/reliability.md); 0: never "
+                        "(default %(default)s)")
     p.add_argument("--max-restarts", type=nonnegative_int, default=3, help="restarts allowed per node (default %(default)s)")
     p.add_argument("--log-dir", help=f"directory of the node logs (default .ros/{command}/<time>)")
     p.add_argument("--runs-dir", default="runs", help=f"where recorded bags go{what} (default runs/)")

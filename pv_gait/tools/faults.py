@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from pv_gait.core.steplog import StepLog
-from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook, bag_part
+from pv_gait.ros.graph import GraphConfig, GraphRun, WatchHook
 from pv_gait.tools.args import graph_run_options, graph_steps, positive_int
 
 #: Which node consumes (and must reject) each input topic.
@@ -288,7 +288,7 @@ def run_campaign(args: argparse.Namespace) -> int:
         # the gap just before the next fault (or at the end): what this fault cost, once resynchronised
         fault.after = campaign.sample(before=kill_times[i + 1]) if i + 1 < len(kill_times) else final
     parts = graph.bags()
-    readable = dict(zip([*graph.bag_parts, bag_part(graph.processes)], (r for _, r in parts)))
+    readable = dict(zip(graph.part_paths, (r for _, r in parts)))
     starts = [(down, readable.get(part)) for down, part in graph.recorder_starts]
     return _print_summary(args, campaign, log, final_gap, graph.codes, parts, starts, graph.heals,
                           (log_dir / "learner.log").read_text(errors="replace"))
