@@ -315,13 +315,13 @@ def warn_once(node: Node, key: str, text: str) -> None:
         node.get_logger().warning(text)
 
 
-#: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
 #: Seconds a node may take to stop once its spin ended (closing report, node and executor
 #: teardown); then SIGALRM ends the process. As launch escalates to SIGKILL, but from inside:
 #: a node whose bringup died (SIGKILL, PR_SET_PDEATHSIG) has nobody left to escalate, and once
 #: in CI (2026-12-20) a node was still alive 15 s after such a death.
 SHUTDOWN_LIMIT = 10
 
+#: Environment variable choosing the executor of the pv_gait nodes: ``lean`` or ``rclpy``.
 EXECUTOR_ENV = "PV_GAIT_EXECUTOR"
 EXECUTORS = ("lean", "rclpy")
 

@@ -35,7 +35,7 @@ from pv_gait.core.loop_guard import LoopGuard
 from pv_gait.core.runner import make_env, run
 from pv_gait.core.stats import mean_ci95
 from pv_gait.core.task import OPTIMAL_AVERAGE, TaskConfig
-from pv_gait.tools.report import markdown_table, software_versions
+from pv_gait.tools.report import made_on, markdown_table, software_versions
 
 #: The project's own learners (run through pv_gait.core.runner).
 OWN = ("pv", "qlearning", "pr")
@@ -281,7 +281,7 @@ def markdown(report: dict[str, Any], plots: str = "results/compare") -> str:
              f"of one run (one core each, two runs in parallel); memory = values stored (table entries, network "
              f"parameters, or classifiers x (features + 4)). +- is the 95% CI across seeds. DQN and PPO compute "
              f"on a pinned CPU path ({_cpu_path_text()}; docs/algorithm.md, \"Baselines\"), so that a run does "
-             f"not depend on the vector width of the CPU it ran on.", "", _made_on(report.get("versions", {})), ""]
+             f"not depend on the vector width of the CPU it ran on.", "", made_on(report.get("versions", {})), ""]
     for k in report["ks"]:
         lines += [f"## K = {k} irrelevant features", "", f"![curves]({plots}/compare_k{k}.png)", ""]
         lines += markdown_table(
@@ -354,15 +354,6 @@ def _cpu_path_text() -> str:
     from pv_gait.tools.peers import CPU_PATH
 
     return ", ".join(f"{key}={value}" for key, value in CPU_PATH.items())
-
-
-def _made_on(versions: dict[str, str]) -> str:
-    """One line on where the numbers were made (reports written before it was recorded say so)."""
-    if "cpu" not in versions:
-        return "Made before the CPU and the source tree were recorded."
-    commit = versions["git_commit"][:7] if versions["git_commit"] != "unknown" else "an unknown commit"
-    return (f"Made on {versions['cpu']} ({versions['cpu_vector']}), from {commit} "
-            f"({'with uncommitted changes' if versions['git_tree'] == 'dirty' else versions['git_tree'] + ' tree'}).")
 
 
 def _peer_versions() -> dict[str, str]:

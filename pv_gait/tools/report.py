@@ -38,11 +38,20 @@ def cpu_description(cpuinfo: "Path" = Path("/proc/cpuinfo")) -> dict[str, str]:
         text = cpuinfo.read_text()
     except OSError:
         return {"cpu": "unknown", "cpu_vector": "unknown"}
-    fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
-    model = next((v.strip() for k, v in fields.items() if k.strip() == "model name"), "unknown")
-    flags = set(next((v.split() for k, v in fields.items() if k.strip() == "flags"), []))
+    fields = {key.strip(): value.strip() for key, value in (line.split(":", 1) for line in text.splitlines() if ":" in line)}
+    flags = set(fields.get("flags", "").split())
     vector = [name for name in ("avx512f", "avx2", "avx", "sse4_2") if name in flags]
-    return {"cpu": model, "cpu_vector": vector[0] if vector else "none"}
+    return {"cpu": fields.get("model name", "unknown"), "cpu_vector": vector[0] if vector else "none"}
+
+
+def made_on(versions: dict[str, Any]) -> str:
+    """One sentence on where numbers were made, from :func:`software_versions` or a record with the
+    same keys (records written before they were kept say so)."""
+    if "cpu_vector" not in versions:
+        return "Made before the CPU's vector extensions and the source tree were recorded."
+    commit = versions["git_commit"][:7] if versions["git_commit"] != "unknown" else "an unknown commit"
+    tree = "with uncommitted changes" if versions["git_tree"] == "dirty" else f"{versions['git_tree']} tree"
+    return f"Made on {versions['cpu']} ({versions['cpu_vector']}), from {commit} ({tree})."
 
 
 def source_tree(root: "Path | None" = None) -> dict[str, str]:
