@@ -501,7 +501,7 @@ class GraphRun:
     def __enter__(self) -> "GraphRun":
         self._open_watcher()
         try:
-            start_graph(self.processes, self.spin_once, lambda: self._robot_up(after=-1))
+            start_graph(self.processes, self.spin_once, self._robot_up)
         except BaseException:
             self.__exit__(None, None, None)
             raise
@@ -588,11 +588,10 @@ class GraphRun:
         recorder.argv = argv
         self.recorder_starts.append((self.log.last_step, bag_part([recorder])))
 
-    def _robot_up(self, after: int) -> bool:
-        """The watcher has a step after ``after`` reported in full (odometry and stability), and the
-        recorder, if any, reported that it records: the learner may start (:func:`start_graph`)."""
-        reported = self.log.odometry.keys() & self.log.vetoed.keys()
-        return any(step > after for step in reported) and (self.recording or self.config.record is None)
+    def _robot_up(self) -> bool:
+        """The watcher has a step reported in full (odometry and stability), and the recorder, if
+        any, reported that it records: the learner may start (:func:`start_graph`)."""
+        return bool(self.log.odometry.keys() & self.log.vetoed.keys()) and (self.recording or self.config.record is None)
 
     def _may_heal(self, quiet: float) -> bool:
         heal_after = self.config.heal_after
@@ -605,10 +604,8 @@ class GraphRun:
         deaf ones were the loop's, the watcher's and the recorder's, also towards writers that
         were new). Every node is stopped cleanly (the learner saves its checkpoint, the recorder
         finalises its part) and started again, the robot continuing its numbering from its state
-        file and the recorder on a new part; the watcher gets a new participant first. They start as
-        at the beginning (:func:`start_graph`: the learner last, once the robot's next step is
-        reported and the recorder records). The new readers are handed what they missed from the
-        writers' transient-local history."""
+        file and the recorder on a new part; the watcher gets a new participant. The new readers are
+        handed what they missed from the writers' transient-local history."""
         self.heals.append(self.log.last_step)
         self.events.append(f"step {self.log.last_step}: no step for {quiet:.0f} s with every node alive; stopping "
                            f"and starting {', '.join(p.name for p in self.processes)} and the watcher "
@@ -616,12 +613,15 @@ class GraphRun:
         print(f"\n{self.events[-1]}", file=sys.stderr, flush=True)
         self._close_watcher()
         stop_graph(self.processes)
-        for proc in self.processes:
+        # Not start_graph: it would wait for the new watcher to hear the robot, and a watcher deaf
+        # again would fail the run there; started at once, a graph that is still frozen is healed
+        # again (seen: a heal through start_graph timed out where the next heal could have helped).
+        order = {"recorder": 0, "feature_detector": 2, "learner": 3}  # as start_graph; the robot: 1
+        for proc in sorted(self.processes, key=lambda p: order.get(p.name, 1)):
             if proc.name == "recorder":
                 self._next_bag_part(proc)
-        self.recording = False  # the new recorder reports afresh
+            proc.start()
         self._open_watcher()
-        start_graph(self.processes, self.spin_once, lambda: self._robot_up(after=self.heals[-1]))
 
     def process(self, name: str) -> NodeProcess:
         """The process of node ``name``."""
