@@ -23,6 +23,7 @@ setup(
         "ros-jazzy-rclpy[fastrtps]",  # rclpy and Fast DDS, from PyPI wheels (no system ROS)
         "ros-jazzy-common-interfaces",  # std/sensor/nav/diagnostic/rosgraph messages
         "numpy>=1.26",  # learner state and vectorised updates
+        "numba>=0.60",  # the compiled hot path of the pr learner (3x its steps/s; docs/benchmarks.md)
         "mcap>=1.1",  # bag container (rosbag2's storage format)
         "matplotlib>=3.7",  # figures of the experiments and bag analysis
         "tqdm>=4.60",  # progress bars of long runs

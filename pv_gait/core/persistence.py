@@ -33,7 +33,6 @@ from pv_gait.core.learners import (
     QLearner,
 )
 from pv_gait.core.learners.base import Learner
-from pv_gait.core.learners.partial_rules import pack_features
 
 FORMAT = "pv_gait-checkpoint"
 VERSION = 1
@@ -187,9 +186,7 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(bool(np.all(arrays["e"] >= 0)), "negative error estimates")
     for name in PR_ARRAYS:
         getattr(learner, name)[:] = arrays[name]
-    learner._view_bits[:] = pack_features(learner.view)
-    learner._support_bits[:] = pack_features(learner.support)
-    learner._keys = {learner._key(learner.view[s], learner.care[s], learner.val[s]): int(s) for s in np.flatnonzero(in_use)}
+    learner._rebuild_index()
     _need(len(learner._keys) == int(in_use.sum()), "duplicate rules")
     learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])
     learner.steps, learner.rules_generated, learner.rules_removed = (

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pv_gait.core.learners import partial_rules_kernels as kernels
 from pv_gait.core.learners.base import check_config, check_action, check_features
 from pv_gait.core.learners.partial_views import confidence_table
 
@@ -271,13 +272,15 @@ class PartialRuleLearner:
         self.wins = np.zeros(mu)  # usefulness: decayed count of wins (after credit_after also decisions, corrections)
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
-        self._keys: dict[tuple[bytes, int, int], int] = {}
+        self._keys: dict[tuple[int, int, int], int] = {}  # rule key -> slot
+        self._slot_keys: list[tuple[int, int, int] | None] = [None] * mu  # slot -> rule key
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
         self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
         self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
         self.steps = 0
         self.rules_generated = 0
         self.rules_removed = 0
+        self._untested_bits = pack_features(np.ones(n_features, dtype=bool))  # a new rule's support, packed
         # (Initialize) the empty rule in slot 0: it never learns and stands for "nothing known"
         # (q = 0, c = 0), the value of an unconfident view in the seed paper.
         no_view = np.zeros(n_features, dtype=bool)
@@ -313,41 +316,52 @@ class PartialRuleLearner:
         return tuple(int(k) for k in np.flatnonzero(self.view[slot])), legs
 
     @staticmethod
-    def _key(view: np.ndarray, care: int, val: int) -> tuple[bytes, int, int]:
-        return np.packbits(view).tobytes(), int(care), int(val)
+    def _key(view: np.ndarray, care: int, val: int) -> tuple[int, int, int]:
+        """The rule's identity: (its view's features as the bits of an integer, care, val). The
+        integers make the key of a joined rule the bitwise or of its parents' (:meth:`_generate`)."""
+        return int.from_bytes(np.packbits(view).tobytes(), "big"), int(care), int(val)
 
-    def _add(self, view: np.ndarray, care: int, val: int) -> int | None:
-        """Put rule (view, command) in a free slot; None if it exists or no slot is free."""
-        key = self._key(view, care, val)
+    def _rebuild_index(self) -> None:
+        """Derive the packed masks and the rule keys from the rule arrays (after a checkpoint load)."""
+        self._view_bits, self._support_bits = pack_features(self.view), pack_features(self.support)
+        self._slot_keys = [self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None
+                           for s in range(self.capacity)]
+        self._keys = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
+
+    def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None) -> int | None:
+        """Put rule (view, command) in a free slot; None if it exists or no slot is free. ``key``:
+        the rule's :meth:`_key`, if the caller has it."""
+        key = self._key(view, care, val) if key is None else key
         if key in self._keys:
             return None
         if self.in_use.all() and not self._evict():
             return None
         slot = int(np.argmin(self.in_use))  # the first free slot
-        self.view[slot], self._view_bits[slot] = view, pack_features(view)
+        self.view[slot], self._view_bits[slot] = view, kernels.pack(view)
         # Untested: the support holds every feature (no situation has them all) until the first update.
         # The empty rule's is empty: it stands for "nothing known" in every situation.
         self.support[slot] = slot != 0
-        self._support_bits[slot] = pack_features(self.support[slot])
+        self._support_bits[slot] = self._untested_bits if slot else 0
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
         self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = self.r[slot] = 0.0
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
-        self._keys[key] = slot
+        self._keys[key], self._slot_keys[slot] = slot, key
         self._version += 1
         self.rules_generated += 1
         return slot
 
     def _evict(self) -> bool:
         """Remove the least useful rule past its protection (never an initial one); False if none can go."""
-        slots = np.flatnonzero(self.in_use)
-        slots = slots[(slots >= self._n_initial) & (self.steps - self.created[slots] >= self.config.protect)]
+        slots, age = kernels.evictable(self.in_use, self.created, self.last_win, self.steps, self._n_initial,
+                                       self.config.protect)
         if slots.size == 0:
             return False
-        useful = self.wins[slots] * np.exp(-(self.steps - self.last_win[slots]) / self._horizon())
+        useful = self.wins[slots] * np.exp(-age / self._horizon())
         slot = int(slots[np.argmin(useful)])
-        del self._keys[self._key(self.view[slot], self.care[slot], self.val[slot])]
+        del self._keys[self._slot_keys[slot]]
+        self._slot_keys[slot] = None
         self.in_use[slot] = False
         self.view[slot], self._view_bits[slot] = False, 0
         self._version += 1
@@ -365,8 +379,7 @@ class PartialRuleLearner:
 
     def _held(self, mask_bits: np.ndarray, features: np.ndarray) -> np.ndarray:
         """Slots in use whose feature mask (a row of ``mask_bits``, packed) the situation holds entirely."""
-        missing = (mask_bits & ~pack_features(features)).any(axis=1)
-        return np.flatnonzero(self.in_use & ~missing)
+        return kernels.held(mask_bits, self.in_use, kernels.pack(features))
 
     def confidence(self, slots: np.ndarray) -> np.ndarray:
         """c = min(beta, f(i)) of the rules in ``slots`` (the seed paper's function)."""
@@ -375,15 +388,8 @@ class PartialRuleLearner:
     def claims(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(care, val) of the actions each rule claims: its command, plus, with ``claim_tried``,
         the one order it was updated with on each leg it leaves free. The empty rule claims all."""
-        care, val = self.care[slots], self.val[slots]
-        if self.config.claim_tried:
-            free = ~care & self._all_legs
-            only_step = free & self.seen_step[slots] & ~self.seen_descend[slots]
-            only_descend = free & self.seen_descend[slots] & ~self.seen_step[slots]
-            tried = slots != 0
-            care = np.where(tried, care | only_step | only_descend, 0)
-            val = np.where(tried, val | only_step, 0)
-        return care, val
+        return kernels.claims(np.asarray(slots, dtype=np.int64), self.care, self.val, self.seen_step,
+                              self.seen_descend, self._all_legs, self.config.claim_tried)
 
     def competing(self, features: np.ndarray) -> np.ndarray:
         """Slots of the rules that compete in a situation: the active ones, and with
@@ -407,37 +413,20 @@ class PartialRuleLearner:
         if version == self._version and cached_key == key:
             return cached
         slots = self.competing(features)
-        score = self.confidence(slots) / (1.0 + self.e[slots])
-        ranked = slots[np.lexsort((slots, -self.i[slots], -score))]
-        ranked = ranked[: int(np.flatnonzero(ranked == 0)[0]) + 1]
+        neg_score = kernels.neg_scores(slots, self._c_table, self.i, self.e)
+        ranked = kernels.rank(slots, neg_score, np.argsort(neg_score), self.i)
         out = (ranked, self.claims(ranked))
         self._cache = (self._version, key, out)
         return out
 
     def _undominated(self, care: np.ndarray, val: np.ndarray) -> np.ndarray:
-        """Mask of the ranked rules whose claim no single more relevant rule's claim contains.
+        """Indices (ascending) of the ranked rules whose claim no single more relevant rule's claim contains.
 
         A rule that names every leg claims one action: it wins it exactly when it is not
         dominated (a single action is in a union of cubes only if it is in one of them).
-        Cost: O(rules * partial rules), vectorised; rules naming every leg are compared by value.
+        Cost: O(rules * partial rules); rules naming every leg are compared by value (a hash set).
         """
-        n = care.size
-        keep = np.ones(n, dtype=bool)
-        full = care == self._all_legs
-        # Among full claims, the first (most relevant) of each action.
-        idx = np.flatnonzero(full)
-        _, first = np.unique(val[idx], return_index=True)
-        dup = np.ones(idx.size, dtype=bool)
-        dup[first] = False
-        keep[idx[dup]] = False
-        partial = np.flatnonzero(~full)
-        if partial.size:
-            # covers[p, k]: partial rule p's claim contains rule k's claim.
-            cp, vp = care[partial][:, None], val[partial][:, None]
-            covers = ((cp & ~care[None, :]) == 0) & (((vp ^ val[None, :]) & cp) == 0)
-            earlier = partial[:, None] < np.arange(n)[None, :]
-            keep &= ~(covers & earlier).any(axis=0)
-        return keep
+        return kernels.undominated(care, val, self._all_legs)
 
     def _best(self, ranked: np.ndarray, values: np.ndarray, claims: tuple[np.ndarray, np.ndarray],
               exclude: "Collection[int]" = ()) -> tuple[int, int]:
@@ -452,34 +441,30 @@ class PartialRuleLearner:
         tried; the depth-first fallback is bounded by 2^(legs the candidate leaves free).
         """
         care, val = claims
-        keep = np.flatnonzero(self._undominated(care, val))
+        keep = self._undominated(care, val)
         order = keep[np.argsort(-values[keep], kind="stable")]
-        care_l, val_l = care.tolist(), val.tolist()
         default = int(self.rng.integers(self.n_actions))  # orders of the legs no rule fixes
-        avoid = [int(x) for x in exclude]
-        for k in order.tolist():
-            ck, vk = care_l[k], val_l[k]
-            if ck == self._all_legs:
-                if vk in avoid:
-                    continue
-                return vk, int(ranked[k])
-            clauses = [(care_l[j] & ~ck, val_l[j] & ~ck) for j in keep.tolist()
-                       if j < k and not (val_l[j] ^ vk) & care_l[j] & ck]
-            # an excluded action the candidate claims is one more point to avoid
-            clauses += [(self._all_legs & ~ck, x & ~ck) for x in avoid if not (x ^ vk) & ck]
-            action = find_action(ck, vk, clauses, default)
+        avoid = np.array([int(x) for x in exclude], dtype=np.int64)
+        pos = 0
+        while True:
+            pos, partial, r, v = kernels.next_candidate(order, pos, keep, care, val, avoid, self._all_legs)
+            if pos < 0:
+                break
+            k = int(order[pos])
+            if not partial:
+                return int(val[k]), int(ranked[k])
+            # the clauses: the more relevant claims it overlaps, and the excluded actions it claims
+            action = find_action(int(care[k]), int(val[k]), list(zip(r.tolist(), v.tolist())), default)
             if action is not None:
                 return action, int(ranked[k])
+            pos += 1
         raise ValueError(f"every action is excluded ({len(avoid)} of {self.n_actions})")
 
     def _claim_sizes(self, care: np.ndarray) -> np.ndarray:
         """How many actions each ranked rule claims (``care``: the legs of the claims): 2^(legs it
         leaves free); for the empty rule (last), the actions no other ranked rule claims, bounded
         below by 2^legs minus their claims."""
-        free = self.n_legs - np.bitwise_count(care)
-        sizes = np.exp2(free)
-        sizes[-1] = max(1.0, self.n_actions - sizes[:-1].sum())
-        return sizes
+        return kernels.claim_sizes(care, self.n_legs)
 
     # -- acting --------------------------------------------------------------
     def act(self, features: np.ndarray) -> int:
@@ -494,9 +479,7 @@ class PartialRuleLearner:
         """
         ranked, claims = self._situation(check_features(features, self.n_features))
         u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
-        c = self.confidence(ranked)
-        noise = self.q_min + u[1] * (self.q_max - self.q_min) if self.q_min <= self.q_max else 0.0
-        guess = c * (self.q[ranked] + 2.0 * self.e[ranked] * (2.0 * u[0] - 1.0)) + (1.0 - c) * noise
+        guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
         return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
@@ -508,7 +491,7 @@ class PartialRuleLearner:
     def winner(self, features: np.ndarray, action: int) -> int:
         """Slot of the winner rule for ``action``: the most relevant active rule that claims it."""
         ranked, (care, val) = self._situation(check_features(features, self.n_features))
-        return int(ranked[np.flatnonzero((action ^ val) & care == 0)[0]])
+        return int(ranked[kernels.first_claim(care, val, action)])  # the empty rule claims every action
 
     def value(self, features: np.ndarray) -> float:
         """max over actions of the winner's q."""
@@ -560,10 +543,10 @@ class PartialRuleLearner:
             if cfg.cover < len(missing):  # no draw otherwise: runs that can cover every feature stay the same
                 covered = sorted(self.rng.choice(missing, cfg.cover, replace=False).tolist())
         for f in covered:
-            if (self._one_hot_keys[f], self._all_legs, a) not in self._keys:
-                self._add(self._one_hot[f], self._all_legs, a)
-        active = self.active(features)
-        agree = active[((a ^ self.val[active]) & self.care[active] == 0) & (active != 0)]
+            key = (self._one_hot_keys[f], self._all_legs, a)
+            if key not in self._keys:
+                self._add(self._one_hot[f], self._all_legs, a, key)
+        agree = kernels.agreeing(self.active(features), self.care, self.val, a)
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
         if cfg.credit_correctors and late and erred:
             # The tested rules that predicted this target better than the erring winner (strictly:
@@ -589,26 +572,14 @@ class PartialRuleLearner:
         keeps only the features this situation has; with ``credit_vetoes`` r follows the reward at
         q's rate."""
         cfg = self.config
-        q, e, i = self.q[rules], self.e[rules], self.i[rules]
-        keep = np.minimum(1.0 - cfg.alpha, self.confidence(rules))  # 1 - m, exactly c when alpha = 0
-        e = keep * e + (1.0 - keep) * np.abs(q - target)
-        q = keep * q + (1.0 - keep) * target
-        miss = np.abs(target - q)
-        inside = miss <= 2.0 * e
-        drop = np.floor(np.minimum(miss / np.maximum(2.0 * e, 1e-300), cfg.eta)) if cfg.proportional else 1.0
-        i = np.where(inside, np.minimum(i + 1.0, cfg.eta), np.maximum(i - drop, 0.0))
+        inside = kernels.update(rules, self._c_table, self.q, self.e, self.i, self.r, self.uses, self.seen_step,
+                                self.seen_descend, a, self._all_legs, target, reward, cfg.alpha, cfg.eta,
+                                cfg.proportional, cfg.credit_vetoes)
         self._tested_in(rules[inside] if cfg.support_on_hits else rules, features)  # bumps _version
-        if cfg.credit_vetoes:
-            self.r[rules] = keep * self.r[rules] + (1.0 - keep) * reward
-        self.q[rules], self.e[rules], self.i[rules] = q, e, i
-        self.uses[rules] += 1.0
-        self.seen_step[rules] |= a
-        self.seen_descend[rules] |= ~a & self._all_legs
 
     def _tested_in(self, rules: np.ndarray, features: np.ndarray) -> None:
         """Narrow the support of ``rules`` to the features of a situation they were updated in."""
-        self.support[rules] &= features
-        self._support_bits[rules] &= pack_features(features)
+        kernels.narrow(np.asarray(rules, dtype=np.int64), self.support, self._support_bits, features)
         self._version += 1
 
     def _generate(self, agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float) -> None:
@@ -616,13 +587,17 @@ class PartialRuleLearner:
         c |q - target| + (1 - c)(q_max - q_min) before the update), views and commands united;
         both agree with the executed action, so the union is consistent."""
         spread = self.q_max - self.q_min
-        rank = agree[np.argsort(c_old * np.abs(q_old - target) + (1.0 - c_old) * spread, kind="stable")]
+        rank = agree[np.argsort(c_old * np.abs(q_old - target) + (1.0 - c_old) * spread, kind="stable")].tolist()
         created = 0
-        for hi in range(1, rank.size):
+        for hi in range(1, len(rank)):
             for lo in range(hi):
                 if created == self.config.tau:
                     return
-                r1, r2 = int(rank[lo]), int(rank[hi])
-                if self._add(self.view[r1] | self.view[r2], int(self.care[r1] | self.care[r2]),
-                             int(self.val[r1] | self.val[r2])) is not None:
+                r1, r2 = rank[lo], rank[hi]
+                # The joined rule's key, made without its view. A slot evicted by an earlier _add of this
+                # loop has lost its view, not its command: the join then takes the other's view.
+                v1, c1, o1 = self._slot_keys[r1] or (0, int(self.care[r1]), int(self.val[r1]))
+                v2, c2, o2 = self._slot_keys[r2] or (0, int(self.care[r2]), int(self.val[r2]))
+                key = (v1 | v2, c1 | c2, o1 | o2)
+                if key not in self._keys and self._add(self.view[r1] | self.view[r2], key[1], key[2], key) is not None:
                     created += 1

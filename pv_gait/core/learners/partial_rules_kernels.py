@@ -1,0 +1,281 @@
+"""The compiled hot path of the partial-rule learner (:mod:`pv_gait.core.learners.partial_rules`).
+
+Each step of ``pr`` ranks some hundreds of rules twice and tests their claims against each other;
+as numpy calls on arrays of the rule slots that cost some 600 us a step, most of it the overhead of
+the calls, not the arithmetic (docs/benchmarks.md). These loops, compiled by numba, do the same
+work in one call each. They compute exactly what the numpy expressions they replace computed (the
+same IEEE operations in the same order, no fast-math, stable sorts with the same keys), so a run
+is the same to the bit; ``test_partial_rules.py`` pins reward sums made before them. Everything
+that draws random numbers or calls ``exp`` stays in numpy (numpy's vectorised ``exp`` is not
+libm's to the last bit).
+
+Compiled functions are cached next to this file (``cache=True``) after their first call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def held(mask_bits: np.ndarray, in_use: np.ndarray, situation_bits: np.ndarray) -> np.ndarray:
+    """Slots in use whose packed feature mask (a row of ``mask_bits``) lies inside the situation's."""
+    out = np.empty(in_use.size, dtype=np.int64)
+    n = 0
+    for s in range(in_use.size):
+        if in_use[s]:
+            inside = True
+            for w in range(situation_bits.size):
+                if mask_bits[s, w] & ~situation_bits[w]:
+                    inside = False
+                    break
+            if inside:
+                out[n] = s
+                n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def neg_scores(slots: np.ndarray, c_table: np.ndarray, i: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """-c / (1 + e) of each slot, the relevance that ranks the rules (negated: ascending sorts)."""
+    out = np.empty(slots.size)
+    for k in range(slots.size):
+        s = slots[k]
+        out[k] = -(c_table[np.int64(i[s])] / (1.0 + e[s]))
+    return out
+
+
+@njit(cache=True)
+def rank(slots: np.ndarray, neg_score: np.ndarray, by_score: np.ndarray, i: np.ndarray) -> np.ndarray:
+    """``slots`` (ascending, the empty rule, slot 0, first) in relevance order, cut after the empty
+    rule: what np.lexsort((slots, -i, neg_score)) gives. ``by_score`` is an argsort of ``neg_score``
+    (numpy's, faster than a compiled one; its order among equal scores does not matter): each run of
+    equal scores is put in order of i down, then slot up, here, up to the run of the empty rule."""
+    n = slots.size
+    order = by_score.copy()
+    start = 0
+    while start < n:
+        end = start + 1
+        while end < n and neg_score[order[end]] == neg_score[order[start]]:
+            end += 1
+        if end - start > 16:  # a long run: sort it by a unique key, (i down, position up)
+            key = np.empty(end - start, dtype=np.int64)
+            for a in range(start, end):
+                key[a - start] = -np.int64(i[slots[order[a]]]) * n + order[a]
+            order[start:end] = order[start:end][np.argsort(key)]
+        else:  # insertion sort: the keys are unique, so any correct sort gives this order
+            for a in range(start + 1, end):
+                x = order[a]
+                b = a - 1
+                while b >= start and (i[slots[order[b]]] < i[slots[x]]
+                                      or (i[slots[order[b]]] == i[slots[x]] and order[b] > x)):
+                    order[b + 1] = order[b]
+                    b -= 1
+                order[b + 1] = x
+        for a in range(start, end):
+            if order[a] == 0:
+                return slots[order[: a + 1]]
+        start = end
+    return slots[order]  # not reached while slot 0 is among the slots
+
+
+@njit(cache=True)
+def pack(features: np.ndarray) -> np.ndarray:
+    """A boolean feature vector as :func:`~pv_gait.core.learners.partial_rules.pack_features` packs
+    it: np.packbits's bytes (first feature in the top bit) seen as little-endian 64-bit words."""
+    words = np.zeros((features.size + 63) // 64, dtype=np.uint64)
+    for f in range(features.size):
+        if features[f]:
+            words[f // 64] |= np.uint64(1) << np.uint64((f // 8 % 8) * 8 + 7 - f % 8)
+    return words
+
+
+@njit(cache=True)
+def claims(ranked: np.ndarray, care: np.ndarray, val: np.ndarray, seen_step: np.ndarray,
+           seen_descend: np.ndarray, all_legs: int, claim_tried: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(care, val) claimed by each ranked rule: its command, plus with ``claim_tried`` the one order
+    it was updated with on each leg it leaves free; the empty rule claims every action."""
+    n = ranked.size
+    out_care = np.empty(n, dtype=np.int64)
+    out_val = np.empty(n, dtype=np.int64)
+    for k in range(n):
+        s = ranked[k]
+        c, v = care[s], val[s]
+        if claim_tried:
+            if s == 0:
+                c, v = 0, 0
+            else:
+                free = ~c & all_legs
+                only_step = free & seen_step[s] & ~seen_descend[s]
+                only_descend = free & seen_descend[s] & ~seen_step[s]
+                c, v = c | only_step | only_descend, v | only_step
+        out_care[k], out_val[k] = c, v
+    return out_care, out_val
+
+
+@njit(cache=True)
+def undominated(care: np.ndarray, val: np.ndarray, all_legs: int) -> np.ndarray:
+    """Indices (ascending) of the claims that no single earlier (more relevant) claim contains."""
+    n = care.size
+    keep = np.ones(n, dtype=np.bool_)
+    seen = set()  # a full claim is one action: all but the first full claim of each are dominated
+    for k in range(n):
+        if care[k] == all_legs:
+            if val[k] in seen:
+                keep[k] = False
+            else:
+                seen.add(val[k])
+    for p in range(n):
+        cp = care[p]
+        if cp == all_legs:
+            continue
+        vp = val[p]
+        for k in range(p + 1, n):
+            if keep[k] and (cp & ~care[k]) == 0 and ((vp ^ val[k]) & cp) == 0:
+                keep[k] = False
+    return np.flatnonzero(keep)
+
+
+@njit(cache=True)
+def next_candidate(order: np.ndarray, start: int, keep: np.ndarray, care: np.ndarray, val: np.ndarray,
+                   avoid: np.ndarray, all_legs: int) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """Walk ``order`` (indices of undominated claims, best value first) from ``start``: the position
+    of the first full claim whose action is not in ``avoid``, with no clauses; or of the first partial
+    claim, with the clauses :func:`~pv_gait.core.learners.partial_rules.find_action` must avoid (the
+    more relevant overlapping claims, then the avoided actions it claims); or -1 past the end."""
+    none = np.empty(0, dtype=np.int64)
+    for pos in range(start, order.size):
+        k = order[pos]
+        ck, vk = care[k], val[k]
+        if ck == all_legs:
+            excluded = False
+            for x in avoid:
+                if x == vk:
+                    excluded = True
+            if not excluded:
+                return pos, 0, none, none
+            continue
+        r = np.empty(keep.size + avoid.size, dtype=np.int64)
+        v = np.empty(keep.size + avoid.size, dtype=np.int64)
+        m = 0
+        for j in keep:
+            if j >= k:
+                break
+            if not (val[j] ^ vk) & care[j] & ck:
+                r[m], v[m] = care[j] & ~ck, val[j] & ~ck
+                m += 1
+        for x in avoid:
+            if not (x ^ vk) & ck:
+                r[m], v[m] = all_legs & ~ck, x & ~ck
+                m += 1
+        return pos, 1, r[:m], v[:m]
+    return -1, 0, none, none
+
+
+@njit(cache=True)
+def agreeing(active: np.ndarray, care: np.ndarray, val: np.ndarray, action: int) -> np.ndarray:
+    """The rules of ``active`` whose command ``action`` carries out, the empty rule (slot 0) left out."""
+    out = np.empty(active.size, dtype=np.int64)
+    n = 0
+    for s in active:
+        if s != 0 and (action ^ val[s]) & care[s] == 0:
+            out[n] = s
+            n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def evictable(in_use: np.ndarray, created: np.ndarray, last_win: np.ndarray, steps: int, n_initial: int,
+              protect: int) -> tuple[np.ndarray, np.ndarray]:
+    """(slots, steps since their last win) of the rules in use that may be evicted: not initial, and
+    at least ``protect`` steps old. The decay exp(-age / horizon) is left to numpy (see above)."""
+    slots = np.empty(in_use.size, dtype=np.int64)
+    age = np.empty(in_use.size)
+    n = 0
+    for s in range(n_initial, in_use.size):
+        if in_use[s] and steps - created[s] >= protect:
+            slots[n], age[n] = s, steps - last_win[s]
+            n += 1
+    return slots[:n], age[:n]
+
+
+@njit(cache=True)
+def guesses(ranked: np.ndarray, u: np.ndarray, c_table: np.ndarray, i: np.ndarray, q: np.ndarray, e: np.ndarray,
+            q_min: float, q_max: float) -> np.ndarray:
+    """Each ranked rule's guess c (q + 2e (2 u0 - 1)) + (1 - c) (q_min + u1 (q_max - q_min)), with the
+    noise 0 before any target is seen (q_min > q_max); ``u``: the two uniform draws per rule."""
+    out = np.empty(ranked.size)
+    for k in range(ranked.size):
+        s = ranked[k]
+        c = c_table[np.int64(i[s])]
+        noise = q_min + u[1, k] * (q_max - q_min) if q_min <= q_max else 0.0
+        out[k] = c * (q[s] + 2.0 * e[s] * (2.0 * u[0, k] - 1.0)) + (1.0 - c) * noise
+    return out
+
+
+@njit(cache=True)
+def update(rules: np.ndarray, c_table: np.ndarray, q: np.ndarray, e: np.ndarray, i: np.ndarray, r: np.ndarray,
+           uses: np.ndarray, seen_step: np.ndarray, seen_descend: np.ndarray, action: int, all_legs: int,
+           target: float, reward: float, alpha: float, eta: int, proportional: bool,
+           credit_vetoes: bool) -> np.ndarray:
+    """The statistics update of ``rules`` in place (see PartialRuleLearner._update); returns the
+    mask of the rules whose new interval [q - 2e, q + 2e] holds the target."""
+    inside = np.empty(rules.size, dtype=np.bool_)
+    for k in range(rules.size):
+        s = rules[k]
+        keep = min(1.0 - alpha, c_table[np.int64(i[s])])  # 1 - m, exactly c when alpha = 0
+        e[s] = keep * e[s] + (1.0 - keep) * abs(q[s] - target)
+        q[s] = keep * q[s] + (1.0 - keep) * target
+        miss = abs(target - q[s])
+        inside[k] = miss <= 2.0 * e[s]
+        if inside[k]:
+            i[s] = min(i[s] + 1.0, eta)
+        else:
+            drop = np.floor(min(miss / max(2.0 * e[s], 1e-300), eta)) if proportional else 1.0
+            i[s] = max(i[s] - drop, 0.0)
+        if credit_vetoes:
+            r[s] = keep * r[s] + (1.0 - keep) * reward
+        uses[s] += 1.0
+        seen_step[s] |= action
+        seen_descend[s] |= ~action & all_legs
+    return inside
+
+
+@njit(cache=True)
+def narrow(rules: np.ndarray, support: np.ndarray, support_bits: np.ndarray, features: np.ndarray) -> None:
+    """support[rules] &= features, in the boolean and the packed masks."""
+    bits = pack(features)
+    for s in rules:
+        for f in range(features.size):
+            support[s, f] &= features[f]
+        for w in range(bits.size):
+            support_bits[s, w] &= bits[w]
+
+
+@njit(cache=True)
+def claim_sizes(care: np.ndarray, n_legs: int) -> np.ndarray:
+    """2^(legs left free) per claim, as exact doubles; the last (the empty rule's) is the actions
+    that no other claim holds, bounded below by 2^legs minus the others' sizes and by 1."""
+    sizes = np.empty(care.size)
+    total = 0.0
+    for k in range(care.size):
+        free = n_legs
+        c = care[k]
+        while c:  # count the legs the claim names
+            c &= c - 1
+            free -= 1
+        sizes[k] = np.float64(np.int64(1) << free)
+        if k < care.size - 1:
+            total += sizes[k]  # exact: a sum of powers of two below 2^53 does not round
+    sizes[-1] = max(1.0, np.float64(np.int64(1) << n_legs) - total)
+    return sizes
+
+
+@njit(cache=True)
+def first_claim(care: np.ndarray, val: np.ndarray, action: int) -> int:
+    """Index of the first claim that holds ``action`` (-1 if none does)."""
+    for k in range(care.size):
+        if (action ^ val[k]) & care[k] == 0:
+            return k
+    return -1

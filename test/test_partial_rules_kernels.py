@@ -1,0 +1,101 @@
+"""The compiled hot path of `pr` (partial_rules_kernels): the same runs to the bit as the numpy code
+it replaced, and each kernel against the definition it implements."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pv_gait.core.learners import partial_rules_kernels as kernels
+from pv_gait.core.learners.partial_rules import PRConfig, pack_features
+from pv_gait.core.runner import make_env, run
+from pv_gait.core.task import TaskConfig
+
+# Reward sums of the numpy implementation (cadd2a4), before the kernels: the kernels must not move
+# them. The cases reach every branch of the kernels: claims of tried and untried legs, partial rules
+# (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
+BEFORE_THE_KERNELS = {
+    "defaults": (dict(seed=100, steps=2500), -65776.85253085115),
+    "6 irrelevant features at rate 0.9": (
+        dict(seed=101, steps=1500, task_config=TaskConfig(n_irrelevant=6, irrelevant_rate=0.9)), -46044.041990582286),
+    "leg rules, credit from the start": (
+        dict(seed=100, steps=1500, pr_config=PRConfig(credit_after=0, leg_rules=True)), -19454.145486250767),
+    "proportional, support on hits, credit vetoes, alpha": (
+        dict(seed=102, steps=1500, pr_config=PRConfig(credit_after=0, proportional=True, support_on_hits=True,
+                                                      credit_vetoes=True, alpha=0.05, credit_deciders=False)),
+        -39536.312785253955),
+    "claims of commands only, active rules compete, credit losses": (
+        dict(seed=103, steps=1500, pr_config=PRConfig(claim_tried=False, tested_situations=False, credit_after=500,
+                                                      credit_losses=True, credit_deciders=False)),
+        -40559.81872815614),
+}
+
+
+@pytest.mark.parametrize("case", BEFORE_THE_KERNELS)
+def test_a_run_is_the_same_to_the_bit_as_before_the_kernels(case: str) -> None:
+    kwargs, reward_sum = BEFORE_THE_KERNELS[case]
+    assert float(run("pr", **kwargs).rewards.sum()) == reward_sum
+
+
+def test_greedy_winner_and_value_with_exclusions_are_the_same_as_before_the_kernels() -> None:
+    learner = run("pr", 104, 1500).learner
+    env = make_env(TaskConfig())
+    obs, _ = env.reset(seed=7)
+    rng = np.random.default_rng(5)
+    out = []
+    for _ in range(300):
+        features = obs.view(bool)
+        exclude = set(rng.integers(64, size=int(rng.integers(0, 40))).tolist())
+        out.append(learner.greedy(features, exclude))
+        out += [learner.winner(features, out[-1]), learner.value(features)]
+        obs, *_ = env.step(int(rng.integers(64)))
+    assert float(np.dot(np.arange(len(out)), np.array(out, dtype=float))) == 107430612.79290745
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 4), st.integers(0, 2)), min_size=1, max_size=60),
+       st.booleans())
+def test_rank_is_lexsort_by_score_then_evidence_then_slot_cut_after_the_empty_rule(rules, long_runs) -> None:
+    """Few distinct scores make runs of ties, short and (with ``long_runs``, 30 copies) long ones; the
+    confidence table's plateau (i = 2, 3) makes ties of score between rules of unequal evidence."""
+    rules = [(0, 0, 0)] + (rules * 30 if long_runs else rules)  # slot 0: the empty rule, i = 0
+    c_table = np.array([0.0, 0.25, 0.5, 0.5, 0.99])
+    i = np.array([float(r[0]) for r in rules])
+    e = np.array([float(r[2]) for r in rules])
+    slots = np.arange(len(rules))
+    score = c_table[i.astype(np.int64)] / (1.0 + e)
+    want = slots[np.lexsort((slots, -i, -score))]
+    want = want[: int(np.flatnonzero(want == 0)[0]) + 1]
+    neg_score = kernels.neg_scores(slots, c_table, i, e)
+    assert np.array_equal(neg_score, -score)
+    by_score = np.argsort(neg_score, kind="quicksort")[::-1].copy()  # an argsort that breaks ties badly
+    by_score = by_score[np.argsort(neg_score[by_score], kind="stable")]
+    assert np.array_equal(kernels.rank(slots, neg_score, by_score, i), want)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 15), st.integers(0, 15)), min_size=1, max_size=40))
+def test_undominated_keeps_exactly_the_claims_no_earlier_claim_contains(claims) -> None:
+    care = np.array([c for c, _ in claims], dtype=np.int64)
+    val = care & np.array([v for _, v in claims], dtype=np.int64)
+    actions = range(16)
+
+    def held(k: int) -> set[int]:
+        return {a for a in actions if (a ^ val[k]) & care[k] == 0}
+
+    want = [k for k in range(care.size) if not any(held(k) <= held(j) for j in range(k))]
+    assert kernels.undominated(care, val, 15).tolist() == want
+
+
+@given(st.lists(st.booleans(), min_size=1, max_size=200))
+def test_pack_is_pack_features(features) -> None:
+    mask = np.array(features)
+    assert np.array_equal(kernels.pack(mask), pack_features(mask))
+
+
+@given(st.lists(st.integers(0, 2 ** 10 - 1), min_size=1, max_size=30))
+def test_claim_sizes_are_the_powers_of_two_of_the_free_legs_and_the_empty_rules_rest(care) -> None:
+    care = np.array(care, dtype=np.int64)
+    sizes = np.exp2(10 - np.bitwise_count(care)).astype(float)
+    sizes[-1] = max(1.0, 2.0 ** 10 - sizes[:-1].sum())
+    assert np.array_equal(kernels.claim_sizes(care, 10), sizes)
