@@ -80,7 +80,7 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert {"median", "min", "max", "runs"} <= set(results["inprocess"]["pv"])
     assert set(results["pv_phases_us"]) >= {"features", "action selection", "statistics update", "view management"}
     assert results["memory_values"]["PV (K=0)"] == 23808 and results["machine"]["cores"] >= 1
-    assert "| pv |" in md.read_text()
+    assert "| pv |" in md.read_text() and "PR: " in md.read_text() and results["machine"]["numba"] != "not installed"
     assert results["mujoco"]["tripod gait"]["median"] > 0 and results["mujoco"]["physics_steps_per_control_step"] == 165
     assert "MuJoCo hexapod" in md.read_text()
 
