@@ -414,3 +414,22 @@ def test_a_rule_is_credited_once_per_step_however_many_credits_name_it() -> None
     learner.steps += 1
     learner._credit(np.array([slot]))
     assert learner.wins[slot] == pytest.approx(1.0 + math.exp(-1.0 / learner.config.horizon))
+
+
+def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_settle_rate() -> None:
+    """erring is an exponential average of the steps whose winner erred by more than delta; the
+    first step it is below settle_rate, the credit modes start (as after credit_after), for good."""
+    here = np.array([True, False])
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
+        tau=0, delta=5.0, settle_rate=0.3, settle_window=4, credit_after=10 ** 6))
+    for reward, erring, settled in [(20.0, 1.0, None), (0.0, 0.75, None), (0.0, 0.5625, None),
+                                    (0.0, 0.421875, None), (0.0, 0.31640625, None), (0.0, 0.2373046875, 6)]:
+        learner.learn(here, 1, reward, here, next_action=1)
+        assert (learner.erring, learner.settled_at) == (erring, settled)
+    # Settled, the deciders are credited: the rule of the command not executed (0) gains a use.
+    learner.learn(here, 0, 0.0, here, next_action=0)
+    learner.learn(here, 1, 100.0, here, next_action=1)
+    step_rule = learner._keys[learner._key(here, 1, 1)]
+    wins_before = learner.wins.copy()
+    learner.learn(here, 0, 0.0, here, next_action=0)
+    assert learner.last_win[step_rule] == learner.steps and learner.wins[step_rule] > wins_before[step_rule]

@@ -268,6 +268,8 @@ DAMAGES = [
     ("pr", _set("i", 1, 2.5), r"confidence indices outside \[0, eta\]"),
     ("pr", _set("e", 1, -0.5), "negative error estimates"),
     ("pr", _meta(n_actions=32), "n_actions is not 2\\^n_legs"),
+    ("pr", _meta(erring=1.5), r"erring missing or outside \[0, 1\]"),
+    ("pr", _meta(settled_at=10 ** 9), "settled_at missing or not a step of the run"),
     ("qlearning", _drop("values"), "Q table missing"),
     ("qlearning", _reshape("values"), "Q table has the wrong shape"),
     ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),

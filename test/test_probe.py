@@ -3,6 +3,7 @@ reports the tuning seeds only."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from pv_gait.core.task import TaskConfig
@@ -40,7 +41,9 @@ def test_a_probe_runs_the_tuning_seeds_and_summarises_them(capsys):
     run = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig()))
     assert lines[0] == (f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}  "
                         f"(without the loop guard {run.plain_greedy:6.2f})")
-    assert probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig())) == run  # the same seed, the same numbers
+    again = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig()))
+    assert again == run and np.array_equal(again.curve, run.curve)  # the same seed, the same numbers
+    assert run.curve.shape == (3,) and lines[3] == "the mean curve's 1000-step moving average reaches 22.5 never"
     assert main(["probe", "--set", "tau=two"]) == 2
 
 

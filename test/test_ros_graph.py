@@ -520,12 +520,54 @@ def test_a_frozen_graph_is_healed_by_starting_the_loops_nodes_again_and_the_run_
     assert "restarted: continuing at step" in (tmp_path / "logs" / "hexapod_sim.log").read_text()
 
 
+class _FreezeRobotAtStart(WatchHook):
+    """Watch hook: SIGSTOP the robot process as soon as it runs, once (a start that never hears step 0)."""
+
+    frozen: bool = False
+
+    def starting(self, graph) -> None:
+        robot = graph.process("hexapod_sim")
+        if not self.frozen and robot.alive:
+            robot.proc.send_signal(signal.SIGSTOP)
+            self.frozen = True
+
+
+def test_a_start_that_hears_no_first_step_is_healed_and_the_run_completes(tmp_path):
+    """No step 0 within start_timeout: every started node and the watcher are stopped (the stopped
+    robot by SIGKILL) and the start begins again; the recorder writes a new part."""
+    from pv_gait.ros.graph import GraphConfig, GraphRun
+
+    hook = _FreezeRobotAtStart()
+    (tmp_path / "runs").mkdir()
+    config = GraphConfig(steps=200, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                         record=tmp_path / "runs" / "late", max_restarts=0, stall_timeout=60.0, heal_after=10.0,
+                         max_heals=1, start_timeout=8.0)
+    with GraphRun(config, hook) as g:
+        log = g.follow()
+    assert hook.frozen and g.heals == [0] and any(e.startswith("start: step 0 of the robot") for e in g.events)
+    assert log.last_step >= 200 and 199 in log.actions
+    assert g.recorder_starts == [(0, tmp_path / "runs" / "late.part2")]
+    assert [line.endswith("(finalised)") for line, _ in g.bags()] == [True, True]
+
+
+def test_a_start_without_heals_left_fails_with_the_start_timeout(tmp_path):
+    from pv_gait.ros.graph import GraphConfig, GraphRun, StartTimeout
+
+    config = GraphConfig(steps=50, log_dir=tmp_path / "logs", domain_id=int(os.environ["ROS_DOMAIN_ID"]),
+                         max_restarts=0, heal_after=None, start_timeout=5.0)
+    with pytest.raises(StartTimeout, match="not received within 5.0 s"):
+        with GraphRun(config, _FreezeRobotAtStart()):
+            pass
+
+
 def test_heal_after_and_max_heals_are_checked():
     from pv_gait.ros.graph import GraphConfig
 
     for bad in ({"heal_after": 0.0}, {"heal_after": -1.0}, {"max_heals": -1}):
         with pytest.raises(ValueError, match="heal_after"):
             GraphConfig(steps=10, log_dir=Path("unused"), **bad)
+    with pytest.raises(ValueError, match="start_timeout"):
+        GraphConfig(steps=10, log_dir=Path("unused"), start_timeout=0.0)
 
 
 def test_shm_cleaning_removes_only_the_files_of_dead_owners(tmp_path):

@@ -76,7 +76,8 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
     elif isinstance(learner, PartialRuleLearner):
         meta.update(kind="pr", config=asdict(learner.config), n_legs=learner.n_legs, steps=learner.steps,
                     q_min=learner.q_min, q_max=learner.q_max, rules_generated=learner.rules_generated,
-                    rules_removed=learner.rules_removed, rng=_rng_state(learner.rng))
+                    rules_removed=learner.rules_removed, erring=learner.erring, settled_at=learner.settled_at,
+                    rng=_rng_state(learner.rng))
         arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
         meta.update(kind="handcoded", exploration=learner.exploration,
@@ -191,6 +192,11 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     learner.q_min, learner.q_max = float(meta["q_min"]), float(meta["q_max"])
     learner.steps, learner.rules_generated, learner.rules_removed = (
         int(meta["steps"]), int(meta["rules_generated"]), int(meta["rules_removed"]))
+    erring, settled_at = meta.get("erring"), meta.get("settled_at", "missing")
+    _need(isinstance(erring, (int, float)) and 0.0 <= erring <= 1.0, "erring missing or outside [0, 1]")
+    _need(settled_at is None or (isinstance(settled_at, int) and 0 < settled_at <= learner.steps),
+          "settled_at missing or not a step of the run")
+    learner.erring, learner.settled_at = float(erring), settled_at
     return learner
 
 

@@ -250,6 +250,10 @@ def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
     return {p.name: p.stop() for p in sorted(processes, key=lambda p: order.get(p.name, 1))}
 
 
+class StartTimeout(RuntimeError):
+    """The robot's first step (or the recorder's report) did not reach the watcher in time."""
+
+
 def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", step0_seen: "Callable[[], bool]",
                 timeout: float = 30.0) -> None:
     """Start the recorder (if any), the robot side and the feature detector, wait
@@ -270,7 +274,7 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
         if dead:
             raise RuntimeError(f"node(s) {', '.join(dead)} exited at start; see {robot.log_path.parent}")
         if time.monotonic() > deadline:
-            raise RuntimeError(f"step 0 of the robot was not received within {timeout} s (DDS discovery failed?)")
+            raise StartTimeout(f"step 0 of the robot was not received within {timeout} s (DDS discovery failed?)")
     if "learner" in by_name:  # a container starts its learner itself
         by_name["learner"].start()
 
@@ -307,6 +311,9 @@ class WatchHook:
     def tick(self, graph: "GraphRun") -> None:
         """Called after every spin of the watcher's executor."""
 
+    def starting(self, graph: "GraphRun") -> None:
+        """Called after every spin while the graph starts (before the learner runs)."""
+
 
 @dataclass
 class GraphConfig:
@@ -342,6 +349,10 @@ class GraphConfig:
     graph"); None: never. ``stall_timeout`` counts from the last heal on."""
     max_heals: int = 3
     """Heals allowed in one run; a stall after them fails the run."""
+    start_timeout: float = 30.0
+    """Seconds the start waits for the robot's first step (and the recorder's report); then the
+    start is healed like a frozen run (if ``heal_after`` is not None and heals are left: every
+    started node and the watcher stopped and the start begun again), else RuntimeError."""
     progress: bool = False
     """Show a progress bar with the running average reward."""
     composed: bool = False
@@ -353,8 +364,8 @@ class GraphConfig:
     def __post_init__(self) -> None:
         if self.robot not in ROBOT_NODES.values():
             raise ValueError(f"robot must be one of {sorted(ROBOT_NODES.values())}, got {self.robot!r}")
-        if self.steps < 1 or self.max_restarts < 0 or not self.stall_timeout > 0:
-            raise ValueError("steps must be >= 1, max_restarts >= 0 and stall_timeout > 0")
+        if self.steps < 1 or self.max_restarts < 0 or not self.stall_timeout > 0 or not self.start_timeout > 0:
+            raise ValueError("steps must be >= 1, max_restarts >= 0, stall_timeout > 0 and start_timeout > 0")
         if (self.heal_after is not None and not self.heal_after > 0) or self.max_heals < 0:
             raise ValueError("heal_after must be > 0 (or None) and max_heals >= 0")
 
@@ -501,11 +512,23 @@ class GraphRun:
     def __enter__(self) -> "GraphRun":
         self._open_watcher()
         try:
-            start_graph(self.processes, self.spin_once, self._robot_up)
+            while True:
+                try:
+                    start_graph(self.processes, self._spin_starting, self._robot_up, self.config.start_timeout)
+                    return self
+                except StartTimeout as exc:  # a graph frozen from its start (docs/reliability.md)
+                    if self.config.heal_after is None or len(self.heals) >= self.config.max_heals:
+                        raise
+                    self._stop_for_heal(f"start: {exc}")
+                    self._open_watcher()
         except BaseException:
             self.__exit__(None, None, None)
             raise
-        return self
+
+    def _spin_starting(self) -> None:
+        self.spin_once()
+        if self.hook is not None:
+            self.hook.starting(self)
 
     def __exit__(self, *exc: Any) -> None:
         try:
@@ -606,22 +629,27 @@ class GraphRun:
         finalises its part) and started again, the robot continuing its numbering from its state
         file and the recorder on a new part; the watcher gets a new participant. The new readers are
         handed what they missed from the writers' transient-local history."""
-        self.heals.append(self.log.last_step)
-        self.events.append(f"step {self.log.last_step}: no step for {quiet:.0f} s with every node alive; stopping "
-                           f"and starting {', '.join(p.name for p in self.processes)} and the watcher "
-                           f"(heal {len(self.heals)})")
-        print(f"\n{self.events[-1]}", file=sys.stderr, flush=True)
-        self._close_watcher()
-        stop_graph(self.processes)
+        self._stop_for_heal(f"step {self.log.last_step}: no step for {quiet:.0f} s with every node alive")
         # Not start_graph: it would wait for the new watcher to hear the robot, and a watcher deaf
         # again would fail the run there; started at once, a graph that is still frozen is healed
         # again (seen: a heal through start_graph timed out where the next heal could have helped).
         order = {"recorder": 0, "feature_detector": 2, "learner": 3}  # as start_graph; the robot: 1
         for proc in sorted(self.processes, key=lambda p: order.get(p.name, 1)):
-            if proc.name == "recorder":
-                self._next_bag_part(proc)
             proc.start()
         self._open_watcher()
+
+    def _stop_for_heal(self, reason: str) -> None:
+        """A heal's first half: note it (``heals``, ``events``), stop the watcher and every node,
+        and point the recorder at a new bag part."""
+        self.heals.append(self.log.last_step)
+        self.events.append(f"{reason}; stopping and starting {', '.join(p.name for p in self.processes)} and the "
+                           f"watcher (heal {len(self.heals)})")
+        print(f"\n{self.events[-1]}", file=sys.stderr, flush=True)
+        self._close_watcher()
+        stop_graph(self.processes)
+        for proc in self.processes:
+            if proc.name == "recorder":
+                self._next_bag_part(proc)
 
     def process(self, name: str) -> NodeProcess:
         """The process of node ``name``."""

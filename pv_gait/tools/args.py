@@ -90,7 +90,8 @@ def graph_run_options(command: str, stall_timeout: float, what: str = "") -> arg
                    help="give up after this many seconds without progress (default %(default)s)")
     p.add_argument("--heal-after", type=nonnegative_seconds, default=15.0,
                    help="stop and start every node and the watcher after this many seconds without progress while "
-                        "every node is alive, at most 3 times (a frozen graph, docs/reliability.md); 0: never "
+                        "every node is alive, and when the start hears no first step within 30 s, at most 3 times "
+                        "in all (a frozen graph, docs/reliability.md); 0: never "
                         "(default %(default)s)")
     p.add_argument("--max-restarts", type=nonnegative_int, default=3, help="restarts allowed per node (default %(default)s)")
     p.add_argument("--log-dir", help=f"directory of the node logs (default .ros/{command}/<time>)")

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.arms import bin_rewards, final_means, final_tripod
+from pv_gait.core.arms import CROSSING_WINDOW, bin_rewards, final_means, final_tripod, steps_to_90pct
 from pv_gait.core.learners import PRConfig, PVConfig
 from pv_gait.core.runner import run
 from pv_gait.core.task import TaskConfig
@@ -61,6 +61,8 @@ class ProbeRun:
     """Mean reward of the final policy with learning off (as `pv-gait compare`: with the loop guard)."""
     plain_greedy: float
     """The same without the loop guard (its ablation)."""
+    curve: np.ndarray = dataclasses.field(repr=False, compare=False, default_factory=lambda: np.zeros(0))
+    """The online rewards binned (arms.bin_rewards), for the mean curve's crossing."""
 
 
 def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRun:
@@ -68,9 +70,9 @@ def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRu
     algorithm, settings, seed, steps, task = job
     keyword, cls = CONFIGS[algorithm]
     result = run(algorithm, seed, steps, task, **{keyword: cls(**settings)})
-    return ProbeRun(seed, float(final_means(bin_rewards(result.rewards))), final_tripod(result),
-                    evaluate_learner(result.learner, task, seed),
-                    evaluate_learner(result.learner, task, seed, loop_guard=False))
+    curve = bin_rewards(result.rewards)
+    return ProbeRun(seed, float(final_means(curve)), final_tripod(result), evaluate_learner(result.learner, task, seed),
+                    evaluate_learner(result.learner, task, seed, loop_guard=False), curve)
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
@@ -90,6 +92,9 @@ def cmd_probe(args: argparse.Namespace) -> int:
           f"final {finals.mean():.2f} +- {finals.std():.2f}, tripod {sum(r.tripod for r in runs)}/{len(runs)}, "
           f"greedy {greedies.mean():.2f} +- {greedies.std():.2f} (without the loop guard {plain.mean():.2f} +- "
           f"{plain.std():.2f})")
+    crossing = steps_to_90pct(np.array([r.curve for r in runs]))
+    print(f"the mean curve's {CROSSING_WINDOW}-step moving average reaches 22.5 "
+          + ("never" if crossing is None else f"at step {crossing:,}"))
     return 0
 
 

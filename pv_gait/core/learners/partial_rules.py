@@ -125,6 +125,13 @@ class PRConfig:
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
     on the tuning seeds against 20,000 and 40,000)."""
 
+    settle_rate: float = 0.0
+    """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
+    the fraction of recent steps whose winner erred by more than delta (an exponential average over
+    ``settle_window`` steps) falls below this (0: only ``credit_after``)."""
+    settle_window: int = 1000
+    """Time constant (steps) of that average of erring steps."""
+
     def __post_init__(self) -> None:
         check_config(self, {
             "gamma must be in [0, 1)": 0.0 <= self.gamma < 1.0,
@@ -140,6 +147,8 @@ class PRConfig:
             "credit_after must be an integer >= 0": isinstance(self.credit_after, int) and self.credit_after >= 0,
             "cover must be an integer >= 0": isinstance(self.cover, int) and self.cover >= 0,
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
+            "settle_rate must be in [0, 1]": 0.0 <= self.settle_rate <= 1.0,
+            "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
         })
 
 
@@ -277,6 +286,8 @@ class PartialRuleLearner:
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
         self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
         self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
+        self.erring = 1.0  # recent fraction of steps whose winner erred by more than delta
+        self.settled_at: int | None = None  # step at which erring first fell below settle_rate
         self.steps = 0
         self.rules_generated = 0
         self.rules_removed = 0
@@ -513,7 +524,7 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
-        late = self.steps >= cfg.credit_after
+        late = self.steps >= cfg.credit_after or self.settled_at is not None
         credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late
         if credit_deciders:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
@@ -530,6 +541,9 @@ class PartialRuleLearner:
         error = abs(self.q[w] - target)
         erred = error > cfg.delta  # the winner's prediction failed: generate, credit its correctors
         self.steps += 1
+        self.erring += (float(erred) - self.erring) / cfg.settle_window
+        if self.settled_at is None and self.erring < cfg.settle_rate:
+            self.settled_at = self.steps
         if credit_deciders:
             self._credit(deciders)
         else:  # math.exp, as the reported runs were made
