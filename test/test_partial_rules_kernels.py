@@ -87,8 +87,9 @@ def test_undominated_keeps_exactly_the_claims_no_earlier_claim_contains(claims) 
     assert kernels.undominated(care, val, 15).tolist() == want
 
 
-@given(st.lists(st.booleans(), min_size=1, max_size=200))
+@given(st.integers(1, 200).flatmap(lambda n: st.lists(st.booleans(), min_size=n, max_size=n)))
 def test_pack_is_pack_features(features) -> None:
+    """Lengths drawn evenly up to 200: masks of one, two, three and four words."""
     mask = np.array(features)
     assert np.array_equal(kernels.pack(mask), pack_features(mask))
 
@@ -99,3 +100,14 @@ def test_claim_sizes_are_the_powers_of_two_of_the_free_legs_and_the_empty_rules_
     sizes = np.exp2(10 - np.bitwise_count(care)).astype(float)
     sizes[-1] = max(1.0, 2.0 ** 10 - sizes[:-1].sum())
     assert np.array_equal(kernels.claim_sizes(care, 10), sizes)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.sets(st.integers(0, 7), max_size=7), st.integers(0, 2 ** 32))
+def test_greedy_never_returns_an_excluded_action_also_when_the_empty_rule_decides(exclude, seed) -> None:
+    """A fresh learner has only the empty rule, a partial claim of every action: the excluded
+    actions must reach the action search as points to avoid."""
+    from pv_gait.core.learners.partial_rules import PartialRuleLearner
+
+    learner = PartialRuleLearner(4, 3, np.random.default_rng(seed))
+    assert learner.greedy(np.array([True, False, True, False]), exclude) not in exclude

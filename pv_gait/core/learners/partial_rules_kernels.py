@@ -5,7 +5,7 @@ as numpy calls on arrays of the rule slots that cost some 600 us a step, most of
 the calls, not the arithmetic (docs/benchmarks.md). These loops, compiled by numba, do the same
 work in one call each. They compute exactly what the numpy expressions they replace computed (the
 same IEEE operations in the same order, no fast-math, stable sorts with the same keys), so a run
-is the same to the bit; ``test_partial_rules.py`` pins reward sums made before them. Everything
+is the same to the bit; ``test_partial_rules_kernels.py`` pins reward sums made before them. Everything
 that draws random numbers or calls ``exp`` stays in numpy (numpy's vectorised ``exp`` is not
 libm's to the last bit).
 
