@@ -1,0 +1,106 @@
+"""Hand-made mutants of the compiled kernels of `pr`, each run against the tests of the learner.
+
+Usage: ``python scripts/kernel_mutants.py`` from the checkout (about ten minutes). mutmut (`make
+mutate`) leaves decorated functions alone, and every kernel is decorated with numba's ``njit``,
+so this script mutates them instead: each mutant below replaces one piece of
+``pv_gait/core/learners/partial_rules_kernels.py``, the tests of the learner run against it (a
+failing test kills it), and the file is put back. A mutant listed with a reason is known to be
+equivalent (no test can kill it); the exit status is 1 when a mutant without a reason survives or
+when a mutant no longer applies (the kernel it names changed: update the list).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+KERNELS = Path("pv_gait/core/learners/partial_rules_kernels.py")
+TESTS = ["test/test_partial_rules_kernels.py", "test/test_partial_rules.py", "test/test_partial_rule_choice.py",
+         "test/test_partial_rule_support.py", "test/test_partial_rule_statistics.py", "test/test_partial_rule_pool.py"]
+
+#: (name, text replaced, replacement, reason it is equivalent or "").
+MUTANTS: list[tuple[str, str, str, str]] = [
+    ("held: in_use ignored", "        if in_use[s]:\n            inside = True", "        if True:\n            inside = True", ""),
+    ("held: continue for break", "                    inside = False\n                    break",
+     "                    inside = False\n                    continue",
+     "equivalent: the loop only looks on for a word that cannot make inside True again"),
+    ("held: mask bits not negated", "if mask_bits[s, w] & ~situation_bits[w]:", "if mask_bits[s, w] & situation_bits[w]:", ""),
+    ("neg_scores: 0.5 + e", "(1.0 + e[s]))", "(0.5 + e[s]))", ""),
+    ("rank: runs of unequal scores", "while end < n and neg_score[order[end]] == neg_score[order[start]]:",
+     "while end < n and neg_score[order[end]] <= neg_score[order[start]] + 1e-3:", ""),
+    ("rank: every run sorted by key", "if end - start > 16:", "if end - start > 1:",
+     "equivalent: both branches sort the run by the same unique keys"),
+    ("rank: key of i up", "key[a - start] = -np.int64(i[slots[order[a]]]) * n + order[a]",
+     "key[a - start] = np.int64(i[slots[order[a]]]) * n + order[a]", ""),
+    ("rank: insertion by i up", "while b >= start and (i[slots[order[b]]] < i[slots[x]]",
+     "while b >= start and (i[slots[order[b]]] > i[slots[x]]", ""),
+    ("rank: insertion ties by slot down", "and order[b] > x))", "and order[b] < x))", ""),
+    ("rank: cut before the empty rule", "return slots[order[: a + 1]]", "return slots[order[: a]]", ""),
+    ("pack: word index", "words[f // 64] |=", "words[f // 65] |=", ""),
+    ("pack: bit order within a byte", "(f // 8 % 8) * 8 + 7 - f % 8", "(f // 8 % 8) * 8 + f % 8", ""),
+    ("claims: the empty rule as any rule", "            if s == 0:\n                c, v = 0, 0",
+     "            if s == -1:\n                c, v = 0, 0",
+     "equivalent: the empty rule is never updated (agreeing leaves it out), so it has no tried orders to claim"),
+    ("claims: a step order claimed though also descended", "only_step = free & seen_step[s] & ~seen_descend[s]",
+     "only_step = free & seen_step[s]", ""),
+    ("claims: the step orders left out of val", "c, v = c | only_step | only_descend, v | only_step",
+     "c, v = c | only_step | only_descend, v", ""),
+    ("undominated: duplicates of full claims kept", "            if val[k] in seen:\n                keep[k] = False",
+     "            if False:\n                keep[k] = False", ""),
+    ("undominated: full claims also as dominators", "        if cp == all_legs:\n            continue",
+     "        if cp == all_legs:\n            pass",
+     "equivalent: a full claim contains only an equal full claim, which the set already marked"),
+    ("undominated: orders compared on the wrong legs", "((vp ^ val[k]) & cp) == 0", "((vp ^ val[k]) & care[k]) == 0", ""),
+    ("next_candidate: exclusions ignored", "            if not excluded:\n                return pos, 0, none, none",
+     "            if True:\n                return pos, 0, none, none", ""),
+    ("next_candidate: the candidate among its own clauses", "            if j >= k:\n                break",
+     "            if j > k:\n                break", ""),
+    ("next_candidate: no clauses for excluded actions", "            if not (x ^ vk) & ck:\n                r[m], v[m] = all_legs & ~ck, x & ~ck",
+     "            if False:\n                r[m], v[m] = all_legs & ~ck, x & ~ck", ""),
+    ("agreeing: the empty rule kept", "if s != 0 and (action ^ val[s]) & care[s] == 0:", "if (action ^ val[s]) & care[s] == 0:", ""),
+    ("evictable: protected one step longer", "steps - created[s] >= protect", "steps - created[s] > protect", ""),
+    ("evictable: initial rules evictable", "for s in range(n_initial, in_use.size):", "for s in range(0, in_use.size):", ""),
+    ("guesses: noise without q_min", "noise = q_min + u[1, k] * (q_max - q_min)", "noise = u[1, k] * (q_max - q_min)", ""),
+    ("guesses: interval of e, not 2e", "out[k] = c * (q[s] + 2.0 * e[s]", "out[k] = c * (q[s] + 1.0 * e[s]", ""),
+    ("update: e from the new q", "        e[s] = keep * e[s] + (1.0 - keep) * abs(q[s] - target)\n        q[s] = keep * q[s] + (1.0 - keep) * target",
+     "        q[s] = keep * q[s] + (1.0 - keep) * target\n        e[s] = keep * e[s] + (1.0 - keep) * abs(q[s] - target)", ""),
+    ("update: the interval's edge outside", "inside[k] = miss <= 2.0 * e[s]", "inside[k] = miss < 2.0 * e[s]", ""),
+    ("update: i not capped at eta", "i[s] = min(i[s] + 1.0, eta)", "i[s] = i[s] + 1.0", ""),
+    ("update: proportional drop not floored",
+     "drop = np.floor(min(miss / max(2.0 * e[s], 1e-300), eta)) if proportional else 1.0",
+     "drop = min(miss / max(2.0 * e[s], 1e-300), eta) if proportional else 1.0", ""),
+    ("update: r not learned", "            r[s] = keep * r[s] + (1.0 - keep) * reward", "            r[s] = r[s]", ""),
+    ("update: descend orders as steps", "seen_descend[s] |= ~action & all_legs", "seen_descend[s] |= action", ""),
+    ("narrow: packed support not narrowed", "            support_bits[s, w] &= bits[w]", "            support_bits[s, w] |= 0", ""),
+    ("narrow: boolean support not narrowed", "            support[s, f] &= features[f]", "            support[s, f] |= False", ""),
+    ("claim_sizes: the empty rule's not the rest", "    sizes[-1] = max(1.0, np.float64(np.int64(1) << n_legs) - total)",
+     "    sizes[-1] = max(1.0, sizes[-1])", ""),
+    ("first_claim: legs not masked", "if (action ^ val[k]) & care[k] == 0:", "if (action ^ val[k]) == 0:", ""),
+]
+
+
+def main() -> int:
+    source = KERNELS.read_text()
+    failures = 0
+    try:
+        for name, old, new, reason in MUTANTS:
+            if source.count(old) != 1:
+                print(f"does not apply ({source.count(old)} matches): {name}")
+                failures += 1
+                continue
+            KERNELS.write_text(source.replace(old, new))
+            run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *TESTS],
+                                 capture_output=True, text=True)
+            killed = run.returncode != 0
+            failures += not killed and not reason
+            verdict = "killed" if killed else ("equivalent" if reason else "SURVIVED")
+            print(f"{verdict:10s} {name}" + (f" ({reason})" if reason and not killed else ""), flush=True)
+    finally:
+        KERNELS.write_text(source)
+    print(f"{len(MUTANTS)} mutants; unexplained survivors or stale entries: {failures}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
