@@ -269,7 +269,12 @@ DAMAGES = [
     ("pr", _set("e", 1, -0.5), "negative error estimates"),
     ("pr", _meta(n_actions=32), "n_actions is not 2\\^n_legs"),
     ("pr", _meta(erring=1.5), r"erring missing or outside \[0, 1\]"),
-    ("pr", _meta(settled_at=10 ** 9), "settled_at missing or not a step of the run"),
+    ("pr", _meta(erring=-0.01), r"erring missing or outside \[0, 1\]"),
+    ("pr", lambda a, m: m.pop("erring"), r"erring missing or outside \[0, 1\]"),
+    ("pr", lambda a, m: m.update(settled_at=m["steps"] + 1), "settled_at missing or not a step of the run"),
+    ("pr", _meta(settled_at=0), "settled_at missing or not a step of the run"),
+    ("pr", _meta(settled_at=5.0), "settled_at missing or not a step of the run"),
+    ("pr", lambda a, m: m.pop("settled_at"), "settled_at missing or not a step of the run"),
     ("qlearning", _drop("values"), "Q table missing"),
     ("qlearning", _reshape("values"), "Q table has the wrong shape"),
     ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),
@@ -301,6 +306,25 @@ def test_each_kind_of_damage_is_refused_with_its_own_message(tmp_path, good_chec
     with pytest.raises(CheckpointError) as refused:
         load_checkpoint(tmp_path / "bad.npz")
     assert re.fullmatch(f"checkpoint {re.escape(str(tmp_path / 'bad.npz'))}: {message}", str(refused.value)), refused.value
+
+
+@pytest.mark.parametrize("erring, settled_at", [(0.0, "first"), (1.0, "last"), (0.5, None)])
+def test_the_edges_of_erring_and_settled_at_load(tmp_path, good_checkpoints, erring, settled_at):
+    """erring anywhere in [0, 1], settled_at any step from the first to the checkpoint's, or None."""
+    arrays, meta = _arrays_and_meta(good_checkpoints["pr"])
+    settled_at = {"first": 1, "last": meta["steps"]}.get(settled_at, settled_at)
+    meta.update(erring=erring, settled_at=settled_at)
+    _write(tmp_path / "edge.npz", arrays, meta)
+    loaded, _ = load_checkpoint(tmp_path / "edge.npz")
+    assert (loaded.erring, loaded.settled_at) == (erring, settled_at)
+
+
+def test_a_settled_pr_learner_keeps_its_switch_through_a_checkpoint(tmp_path):
+    learner = make_learner("pr", 0, spawn_rngs(4)["learner"], pr_config=PRConfig(settle_rate=0.9, settle_window=20))
+    learner = run("pr", 4, 400, learner=learner).learner
+    assert learner.settled_at is not None and 0.0 < learner.erring < 1.0
+    loaded, _ = load_checkpoint(save_checkpoint(learner, tmp_path / "settled.npz"))
+    assert (loaded.erring, loaded.settled_at) == (learner.erring, learner.settled_at)
 
 
 def test_a_handcoded_checkpoint_keeps_its_exploration_and_random_state(tmp_path):
