@@ -302,6 +302,18 @@ def test_invalid_configuration_is_refused() -> None:
         PartialRuleLearner(24, 6, np.random.default_rng(0), PRConfig(mu=10))
 
 
+@pytest.mark.parametrize("field, bad, edge", [
+    ("gamma", 1.0, 0.0), ("beta", 1.0, 0.5), ("eta", 0, 1), ("delta", -1.0, 0.0), ("tau", -1, 0), ("mu", 0, 1),
+    ("mu_features", -1, 0), ("protect", -1, 0), ("horizon", 0.0, 1e-9), ("horizon_growth", -0.1, 0.0),
+    ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
+    ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
+    ("settle_window", 1.5, 1)])
+def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
+    with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
+        PRConfig(**{field: bad})
+    assert getattr(PRConfig(**{field: edge}), field) == edge
+
+
 def test_pv_pinned_run_is_unchanged() -> None:
     """The paper's algorithm is the reproduction: its fixed-seed run must not move."""
     assert float(run("pv", 0, 2000).rewards.sum()) == -38999.05014405634

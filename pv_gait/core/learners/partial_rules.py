@@ -608,10 +608,9 @@ class PartialRuleLearner:
                 if created == self.config.tau:
                     return
                 r1, r2 = rank[lo], rank[hi]
-                # The joined rule's key, made without its view. A slot evicted by an earlier _add of this
-                # loop has lost its view, not its command: the join then takes the other's view.
-                v1, c1, o1 = self._slot_keys[r1] or (0, int(self.care[r1]), int(self.val[r1]))
-                v2, c2, o2 = self._slot_keys[r2] or (0, int(self.care[r2]), int(self.val[r2]))
+                # The joined rule's key, made without its view. (A slot an earlier _add of this loop
+                # evicted holds the rule that _add put there: the first free slot is the evicted one.)
+                (v1, c1, o1), (v2, c2, o2) = self._slot_keys[r1], self._slot_keys[r2]
                 key = (v1 | v2, c1 | c2, o1 | o2)
                 if key not in self._keys and self._add(self.view[r1] | self.view[r2], key[1], key[2], key) is not None:
                     created += 1
