@@ -352,7 +352,7 @@ class GraphConfig:
     start_timeout: float = 30.0
     """Seconds the start waits for the robot's first step (and the recorder's report); then the
     start is healed like a frozen run (if ``heal_after`` is not None and heals are left: every
-    started node and the watcher stopped and the start begun again), else RuntimeError."""
+    started node and the watcher stopped and the start begun again), else StartTimeout."""
     progress: bool = False
     """Show a progress bar with the running average reward."""
     composed: bool = False
