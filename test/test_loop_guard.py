@@ -208,3 +208,19 @@ def test_the_greedy_evaluation_guards_the_posture_so_irrelevant_features_do_not_
 
     evaluate(descend, TaskConfig(n_irrelevant=20), seed=0, steps=10)
     assert asked[0] == () and (0,) in asked[:4]
+
+
+def test_argmax_excluding_breaks_a_tie_among_the_allowed_at_random():
+    values = np.array([5.0, 5.0, 5.0, 1.0])
+    assert {argmax_excluding(values, (0,), np.random.default_rng(s)) for s in range(20)} == {1, 2}
+
+
+def test_the_greedy_policy_passes_watched_to_its_guard_and_a_reset_forgets_the_bars():
+    values = {A.tobytes(): [10.0, 9.0, 1.0], B.tobytes(): [2.0, 8.0, 1.0]}
+    assert GreedyPolicy(trained_q(values), watched=1).guard.watched == 1
+    policy = GreedyPolicy(trained_q(values))
+    policy.learn(A, 0, 0.0, A)
+    assert policy.guard.exclude(A) == (0,)  # back in A without progress: command 0 is barred there
+    policy.reset()
+    assert policy.guard.exclude(A) == ()
+    GreedyPolicy(trained_q(values), loop_guard=False).reset()  # no guard: nothing to forget, no error

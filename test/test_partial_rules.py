@@ -433,7 +433,7 @@ def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_
     first step it is below settle_rate, the credit modes start (as after credit_after), for good."""
     here = np.array([True, False])
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
-        tau=0, delta=5.0, settle_rate=0.3, settle_window=4, credit_after=10 ** 6))
+        tau=0, delta=5.0, settle_rate=0.31640625, settle_window=4, credit_after=10 ** 6))  # below it, not at it
     for reward, erring, settled in [(20.0, 1.0, None), (0.0, 0.75, None), (0.0, 0.5625, None),
                                     (0.0, 0.421875, None), (0.0, 0.31640625, None), (0.0, 0.2373046875, 6)]:
         learner.learn(here, 1, reward, here, next_action=1)
