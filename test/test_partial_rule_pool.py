@@ -18,6 +18,7 @@ from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
         (1500, 24, 30, 1875),
         (1500, 24, 124, 7750),
         (40, 16, 21, 53),  # 52.5 rounded up
+        (100, 1, 24, 2400),  # sized for a single feature
     ],
 )
 def test_the_pool_grows_with_the_features_beyond_those_mu_is_sized_for(mu, mu_features, n_features, slots) -> None:
