@@ -88,10 +88,13 @@ def test_undominated_keeps_exactly_the_claims_no_earlier_claim_contains(claims) 
 
 
 @given(st.integers(1, 200).flatmap(lambda n: st.lists(st.booleans(), min_size=n, max_size=n)))
-def test_pack_is_pack_features(features) -> None:
+def test_pack_is_numpys_packbits_in_64_bit_words(features) -> None:
     """Lengths drawn evenly up to 200: masks of one, two, three and four words."""
     mask = np.array(features)
-    assert np.array_equal(kernels.pack(mask), pack_features(mask))
+    packed = np.packbits(mask)
+    words = np.concatenate([packed, np.zeros(-packed.size % 8, dtype=np.uint8)]).view(np.uint64)
+    assert np.array_equal(kernels.pack(mask), words)
+    assert np.array_equal(pack_features(np.stack([mask, ~mask])), np.stack([words, kernels.pack(~mask)]))
 
 
 @given(st.lists(st.integers(0, 2 ** 10 - 1), min_size=1, max_size=30))

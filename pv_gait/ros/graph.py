@@ -250,6 +250,16 @@ def stop_graph(processes: list[NodeProcess]) -> dict[str, "int | None"]:
     return {p.name: p.stop() for p in sorted(processes, key=lambda p: order.get(p.name, 1))}
 
 
+#: Where each node comes in the start: the recorder first (it sees everything), the robot side (the
+#: robot node, or a container with the loop's nodes) next, then the feature detector, the learner last.
+START_ORDER = {"recorder": 0, "feature_detector": 2, "learner": 3}  # any other node, the robot side: 1
+
+
+def in_start_order(processes: list[NodeProcess]) -> list[NodeProcess]:
+    """``processes`` in the order of :data:`START_ORDER`."""
+    return sorted(processes, key=lambda p: START_ORDER.get(p.name, 1))
+
+
 class StartTimeout(RuntimeError):
     """The robot's first step (or the recorder's report) did not reach the watcher in time."""
 
@@ -264,7 +274,7 @@ def start_graph(processes: list[NodeProcess], spin_once: "Callable[[], None]", s
     the learner, so neither the watcher nor the recorder misses a step."""
     by_name = {p.name: p for p in processes}
     robot = next(p for p in processes if is_robot(p.name) or p.name == "container")
-    first = [by_name[name] for name in ("recorder", robot.name, "feature_detector") if name in by_name]
+    first = [p for p in in_start_order(processes) if p.name != "learner"]
     for proc in first:
         proc.start()
     deadline = time.monotonic() + timeout
@@ -633,8 +643,7 @@ class GraphRun:
         # Not start_graph: it would wait for the new watcher to hear the robot, and a watcher deaf
         # again would fail the run there; started at once, a graph that is still frozen is healed
         # again (seen: a heal through start_graph timed out where the next heal could have helped).
-        order = {"recorder": 0, "feature_detector": 2, "learner": 3}  # as start_graph; the robot: 1
-        for proc in sorted(self.processes, key=lambda p: order.get(p.name, 1)):
+        for proc in in_start_order(self.processes):
             proc.start()
         self._open_watcher()
 

@@ -153,12 +153,11 @@ class PRConfig:
 
 
 def pack_features(masks: np.ndarray) -> np.ndarray:
-    """Boolean feature masks (..., n) as (..., ceil(n / 64)) words of 64 features, the padding bits 0."""
-    packed = np.packbits(masks, axis=-1)
-    pad = -packed.shape[-1] % 8
-    if pad:
-        packed = np.concatenate([packed, np.zeros(packed.shape[:-1] + (pad,), dtype=np.uint8)], axis=-1)
-    return packed.view(np.uint64)
+    """Boolean feature masks (..., n) as (..., ceil(n / 64)) words of 64 features, the padding bits 0
+    (:func:`~pv_gait.core.learners.partial_rules_kernels.pack` of each mask)."""
+    masks = np.asarray(masks, dtype=bool)
+    words = kernels.pack_rows(masks.reshape(-1, masks.shape[-1]))
+    return words.reshape(masks.shape[:-1] + words.shape[-1:])
 
 
 def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: int) -> int | None:
@@ -269,9 +268,6 @@ class PartialRuleLearner:
         self._c_table = confidence_table(config.beta, config.eta)
         self.view = np.zeros((mu, n_features), dtype=bool)
         self.support = np.ones((mu, n_features), dtype=bool)  # features present at every update so far
-        # The same masks packed 64 features to a word: a situation holds a mask when no mask bit falls
-        # outside the situation's, a few word operations per rule instead of one per feature.
-        self._view_bits, self._support_bits = pack_features(self.view), pack_features(self.support)
         self.care = np.zeros(mu, dtype=np.int64)  # legs the command names (bit j: leg j)
         self.val = np.zeros(mu, dtype=np.int64)  # their orders (bit j set: step)
         self.in_use = np.zeros(mu, dtype=bool)
@@ -281,8 +277,7 @@ class PartialRuleLearner:
         self.wins = np.zeros(mu)  # usefulness: decayed count of wins (after credit_after also decisions, corrections)
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
-        self._keys: dict[tuple[int, int, int], int] = {}  # rule key -> slot
-        self._slot_keys: list[tuple[int, int, int] | None] = [None] * mu  # slot -> rule key
+        self._rebuild_index()  # the packed masks and the rule keys (none yet)
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
         self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
         self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
@@ -333,11 +328,13 @@ class PartialRuleLearner:
         return int.from_bytes(np.packbits(view).tobytes(), "big"), int(care), int(val)
 
     def _rebuild_index(self) -> None:
-        """Derive the packed masks and the rule keys from the rule arrays (after a checkpoint load)."""
+        """Derive from the rule arrays (at the start, and after a checkpoint load) the masks packed 64
+        features to a word (a situation holds a mask when no mask bit falls outside the situation's:
+        a few word operations per rule instead of one per feature) and the rule keys."""
         self._view_bits, self._support_bits = pack_features(self.view), pack_features(self.support)
-        self._slot_keys = [self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None
-                           for s in range(self.capacity)]
-        self._keys = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
+        self._slot_keys: list[tuple[int, int, int] | None] = [  # slot -> rule key
+            self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None for s in range(self.capacity)]
+        self._keys: dict[tuple[int, int, int], int] = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
 
     def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None) -> int | None:
         """Put rule (view, command) in a free slot; None if it exists or no slot is free. ``key``:

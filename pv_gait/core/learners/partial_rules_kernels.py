@@ -82,13 +82,23 @@ def rank(slots: np.ndarray, neg_score: np.ndarray, by_score: np.ndarray, i: np.n
 
 @njit(cache=True)
 def pack(features: np.ndarray) -> np.ndarray:
-    """A boolean feature vector as :func:`~pv_gait.core.learners.partial_rules.pack_features` packs
-    it: np.packbits's bytes (first feature in the top bit) seen as little-endian 64-bit words."""
+    """A boolean feature vector as ceil(n / 64) words of 64 features, the padding bits 0: np.packbits's
+    bytes (first feature in the top bit), zero-padded to whole words and seen as little-endian 64-bit
+    words (the byte order of every platform numba runs on)."""
     words = np.zeros((features.size + 63) // 64, dtype=np.uint64)
     for f in range(features.size):
         if features[f]:
             words[f // 64] |= np.uint64(1) << np.uint64((f // 8 % 8) * 8 + 7 - f % 8)
     return words
+
+
+@njit(cache=True)
+def pack_rows(masks: np.ndarray) -> np.ndarray:
+    """:func:`pack` of each row of a 2-D boolean array."""
+    out = np.zeros((masks.shape[0], (masks.shape[1] + 63) // 64), dtype=np.uint64)
+    for r in range(masks.shape[0]):
+        out[r] = pack(masks[r])
+    return out
 
 
 @njit(cache=True)
