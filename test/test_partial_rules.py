@@ -134,7 +134,7 @@ def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() 
     learner.learn(s2, 1, 20.0, s1)  # nothing known next: target 20 (error 20 < delta); rules (f1, step), (f2, step)
     f1_step = learner._keys[learner._key(np.array([False, True, False]), 1, 1)]
     assert learner.q[f1_step] == 20.0 and learner.wins[0] == 1.0  # the empty rule was the winner
-    recorded = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    recorded = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, gamma=0.9))
     recorded.learn(s2, 1, 20.0, s1)
     recorded.learn(s1, 1, 5.0, s2, next_action=1)  # the recorded next action's winner: q = 20
     recorded.learn(s1, 0, 5.0, s2, next_action=0)  # only the empty rule claims "descend" in s2: 0
@@ -143,10 +143,10 @@ def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() 
     assert recorded.q[recorded._keys[recorded._key(f0, 1, 0)]] == pytest.approx(5.0)
     with pytest.raises(ValueError, match="^reward must be finite, got nan$"):
         recorded.learn(s1, 0, float("nan"), s2)
-    best = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    best = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, gamma=0.8))
     best.learn(s2, 1, 20.0, s1)
     best.learn(s1, 0, 5.0, s2)  # without a recorded action: the best action's winner next, 20
-    assert best.q[best._keys[best._key(f0, 1, 0)]] == pytest.approx(5.0 + 0.9 * 20.0)
+    assert best.q[best._keys[best._key(f0, 1, 0)]] == pytest.approx(5.0 + 0.8 * 20.0)
     # The winner (f1, step) now predicts 20; a target of 25 is within delta = 25: nothing generated.
     generated = learner.rules_generated
     learner.learn(s2, 1, 25.0, s1)

@@ -14,19 +14,23 @@ from pv_gait.core.task import TaskConfig
 # Reward sums of the numpy implementation (cadd2a4), before the kernels: the kernels must not move
 # them. The cases reach every branch of the kernels: claims of tried and untried legs, partial rules
 # (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
+# They were recorded with the defaults of then, the seed paper's discount 0.9 among them.
+THEN = dict(gamma=0.9)
 BEFORE_THE_KERNELS = {
-    "defaults": (dict(seed=100, steps=2500), -65776.85253085115),
+    "defaults": (dict(seed=100, steps=2500, pr_config=PRConfig(**THEN)), -65776.85253085115),
     "6 irrelevant features at rate 0.9": (
-        dict(seed=101, steps=1500, task_config=TaskConfig(n_irrelevant=6, irrelevant_rate=0.9)), -46044.041990582286),
+        dict(seed=101, steps=1500, task_config=TaskConfig(n_irrelevant=6, irrelevant_rate=0.9),
+             pr_config=PRConfig(**THEN)), -46044.041990582286),
     "leg rules, credit from the start": (
-        dict(seed=100, steps=1500, pr_config=PRConfig(credit_after=0, leg_rules=True)), -19454.145486250767),
+        dict(seed=100, steps=1500, pr_config=PRConfig(credit_after=0, leg_rules=True, **THEN)), -19454.145486250767),
     "proportional, support on hits, credit vetoes, alpha": (
         dict(seed=102, steps=1500, pr_config=PRConfig(credit_after=0, proportional=True, support_on_hits=True,
-                                                      credit_vetoes=True, alpha=0.05, credit_deciders=False)),
+                                                      credit_vetoes=True, alpha=0.05, credit_deciders=False,
+                                                      **THEN)),
         -39536.312785253955),
     "claims of commands only, active rules compete, credit losses": (
         dict(seed=103, steps=1500, pr_config=PRConfig(claim_tried=False, tested_situations=False, credit_after=500,
-                                                      credit_losses=True, credit_deciders=False)),
+                                                      credit_losses=True, credit_deciders=False, **THEN)),
         -40559.81872815614),
 }
 
@@ -38,7 +42,7 @@ def test_a_run_is_the_same_to_the_bit_as_before_the_kernels(case: str) -> None:
 
 
 def test_greedy_winner_and_value_with_exclusions_are_the_same_as_before_the_kernels() -> None:
-    learner = run("pr", 104, 1500).learner
+    learner = run("pr", 104, 1500, pr_config=PRConfig(**THEN)).learner
     env = make_env(TaskConfig())
     obs, _ = env.reset(seed=7)
     rng = np.random.default_rng(5)

@@ -11,10 +11,11 @@ guard (docs/algorithm.md, "The deployable policy"): PV 20.24 (12.17, 19.32,
 0.02, random -41.2, the worst command -50.
 
 The partial-rule learner `pr` turns its rules over fast and has collapses before it settles
-(issue 13, docs/algorithm.md), so it runs 14,000 steps (PR_STEPS), same seeds, average over the
-last 2,000: 20.16 (21.27, 21.67, 22.13, 15.58); broken: beta 0.5 -18.88, eta 1 -22.32, no
-generation (tau 0) 4.32, no bootstrapping (gamma 0) 4.94. Its greedy policy scores 23.47 with the loop
-guard (24.70, 24.66, 24.75, 19.75), 12.18 without (12.45, 9.96, 12.45, 13.88).
+(issue 13, docs/algorithm.md), so it runs 25,000 steps (PR_STEPS; its discount 0.95 learns later than
+0.9 did), same seeds, average over the last 2,000: 21.11 (22.01, 17.22, 22.98, 22.21); broken: beta
+0.5 -20.64, eta 1 -3.15, no generation (tau 0) 6.92, no bootstrapping (gamma 0) -2.26. Its greedy
+policy scores 24.77 with the loop guard (24.77, 24.80, 24.71, 24.80), 14.31 without (14.94, 17.40,
+14.91, 9.97).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from pv_gait.core.task import TaskConfig
 
 SEEDS = range(4)
 STEPS = 8000
-PR_STEPS = 14000
+PR_STEPS = 25000
 
 
 @pytest.fixture(scope="module")
@@ -79,10 +80,10 @@ def test_pr_learns_above_its_broken_variants_and_its_guarded_greedy_policy_walks
         # Under `make mutate` (mutmut sets this): 2-3 minutes for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
-    assert final_average("pr") > 12.0  # measured 20.16; tau 0 ends at 4.32, gamma 0 at 4.94, beta 0.5 at -18.88
+    assert final_average("pr") > 14.0  # measured 21.11; tau 0 ends at 6.92, gamma 0 at -2.26, beta 0.5 at -20.64
     scores, plain = _greedy_scores(trained, "pr")
-    assert np.mean(scores) > 18.0  # measured 23.47; all-descend 0.02, random -41.2, the worst command -50
-    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +11.29 (plain 12.18)
+    assert np.mean(scores) > 18.0  # measured 24.77; all-descend 0.02, random -41.2, the worst command -50
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.46 (plain 14.31)
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):

@@ -48,8 +48,10 @@ class PRConfig:
     """Parameters of the partial-rule learner (docs/algorithm.md, section "Partial rules", gives the
     reason and the measured effect of each choice)."""
 
-    gamma: float = 0.9
-    """Discount factor of the return that q estimates (the paper's)."""
+    gamma: float = 0.95
+    """Discount factor of the return that q estimates. 0.95, not the seed paper's 0.9: on the tuning
+    seeds it ends in a tripod in more seeds and its greedy policy walks better (docs/algorithm.md,
+    "The discount and the turnover phase")."""
     beta: float = 0.99
     """Top confidence."""
     eta: int = 14
@@ -120,10 +122,10 @@ class PRConfig:
     the one-feature rules otherwise fill every slot that comes free, and the pool turns over before
     a rule grows confident. 12 is the number of features active in every situation of the hexapod
     without irrelevant ones (two per leg), so K = 0 is unchanged."""
-    credit_after: int = 30000
+    credit_after: int = 35000
     """Steps after which the credit modes above apply; until then only the executed action's winner
-    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 30,000
-    on the tuning seeds against 20,000 and 40,000)."""
+    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 35,000
+    on the tuning seeds against 20,000, 30,000, 40,000 and 45,000 with gamma 0.95)."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
