@@ -4,7 +4,10 @@ cache after learning, and the order in which rules are joined when targets are n
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import signal
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -215,3 +218,33 @@ def test_every_lookup_after_learning_sees_the_rules_as_they_are() -> None:
         for looked_up in (after, now):
             assert learner.ranking(looked_up.astype(bool)).tolist() == fresh.ranking(looked_up.astype(bool)).tolist()
     assert learner.rules_generated > 30 and learner.rules_removed > 0
+
+
+@contextlib.contextmanager
+def _fails_after(seconds: int) -> Iterator[None]:
+    """Raise in the block if it runs longer than ``seconds`` (a search that loops fails, not hangs)."""
+    def expire(signum, frame):
+        raise TimeoutError(f"still running after {seconds} s")
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def test_the_search_goes_past_a_partial_candidate_whose_actions_are_all_taken() -> None:
+    """Greedy with action 11 excluded, by value: X (11, excluded) is skipped; P ("leg 1 descends":
+    00 and 01) comes next, but A (00) and B (01) are more relevant, so P wins nothing; A's 00 is the
+    answer. The walk must go on past P, not start over before it (it would come back to P for ever)."""
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, claim_tried=False))
+    on = np.array([True])
+    x, a, b, p = (learner._add(on.copy(), care, val) for care, val in ((0b11, 0b11), (0b11, 0b00), (0b11, 0b01),
+                                                                       (0b10, 0b00)))
+    learner.i[[x, a, b, p]] = learner.config.eta
+    learner.e[[x, a, b, p]] = [0.0, 0.0, 0.0, 1.0]
+    learner.q[[x, a, b, p]] = [30.0, 10.0, 9.0, 20.0]
+    assert learner.ranking(on).tolist()[-1] == 0 and learner.ranking(on).tolist().index(p) == 3
+    with _fails_after(10):
+        assert learner.greedy(on, exclude={0b11}) == 0b00 and learner.greedy(on) == 0b11
