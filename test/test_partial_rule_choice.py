@@ -248,3 +248,30 @@ def test_the_search_goes_past_a_partial_candidate_whose_actions_are_all_taken() 
     assert learner.ranking(on).tolist()[-1] == 0 and learner.ranking(on).tolist().index(p) == 3
     with _fails_after(10):
         assert learner.greedy(on, exclude={0b11}) == 0b00 and learner.greedy(on) == 0b11
+
+
+@pytest.mark.parametrize("credit_after, scale", [(0, 0.1), (10 ** 6, 1.0)])
+def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, scale) -> None:
+    """With late_explore 0.1 each guess g becomes q + 0.1 (g - q) once credit_after steps are learned
+    (here from the start), and stays the seed paper's g before (a credit_after never reached). Two
+    rules of q 10 and 7 with wide intervals: the paper's guesses make either win, the scaled ones
+    almost always the first, draw by draw as the formula says."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0, late_explore=0.1,
+                                                                           credit_after=credit_after))
+    features = np.array([True, False, False])
+    slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
+    learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8
+    learner._tested_in(np.array(slots), features)
+    learner.q_min, learner.q_max = -10.0, 30.0
+    ranked = slots + [0]
+    assert learner.ranking(features).tolist() == ranked
+    c, q, e = learner.confidence(np.array(ranked)), learner.q[ranked], learner.e[ranked]
+    sizes = np.array([1.0, 1.0, 2.0])
+    won = np.zeros(len(ranked), dtype=int)
+    for _ in range(300):
+        u = copy.deepcopy(learner.rng).random((2, len(ranked))) ** (1.0 / sizes)
+        guess = c * (q + 2.0 * e * (2.0 * u[0] - 1.0)) + (1.0 - c) * (-10.0 + u[1] * 40.0)
+        winner = learner.winner(features, learner.act(features))
+        assert winner == ranked[int(np.argmax(q + scale * (guess - q)))]
+        won[ranked.index(winner)] += 1
+    assert (won[1] > 20) == (scale == 1.0), won  # the second rule wins often only with the paper's guesses

@@ -133,6 +133,11 @@ class PRConfig:
     ``settle_window`` steps) falls below this (0: only ``credit_after``)."""
     settle_window: int = 1000
     """Time constant (steps) of that average of erring steps."""
+    late_explore: float = 0.1
+    """Once the turnover phase is over (``credit_after``, or settled), each guess is
+    q + late_explore (guess - q): 1 keeps the seed paper's guess, 0 acts on the winners' q alone. The
+    gait is found by then and the draws mostly cost reward (tuning seeds, 50,000 steps: 24.34 against
+    23.51 with 1; docs/algorithm.md, "Exploring less once the gait is found")."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -151,6 +156,7 @@ class PRConfig:
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
             "settle_rate must be in [0, 1]": 0.0 <= self.settle_rate <= 1.0,
             "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
+            "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
         })
 
 
@@ -490,6 +496,8 @@ class PartialRuleLearner:
         ranked, claims = self._situation(check_features(features, self.n_features))
         u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
+        if self.config.late_explore < 1.0 and self._late():
+            guess = self.q[ranked] + self.config.late_explore * (guess - self.q[ranked])
         return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
@@ -523,7 +531,7 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         cfg = self.config
         w = self.winner(features, a)
-        late = self.steps >= cfg.credit_after or self.settled_at is not None
+        late = self._late()
         credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late
         if credit_deciders:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
@@ -569,6 +577,10 @@ class PartialRuleLearner:
         self._update(agree, features, a, target, float(reward))
         if erred and cfg.tau:
             self._generate(agree, q_old, c_old, target)
+
+    def _late(self) -> bool:
+        """Whether the turnover phase is over: ``credit_after`` steps learned, or settled (``settle_rate``)."""
+        return self.steps >= self.config.credit_after or self.settled_at is not None
 
     def _credit(self, rules: np.ndarray) -> None:
         """Count this step as a use of ``rules``: their decayed usefulness gains 1, once per step
