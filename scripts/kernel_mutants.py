@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 KERNELS = Path("pv_gait/core/learners/partial_rules_kernels.py")
-TESTS = ["test/test_partial_rules_kernels.py", "test/test_partial_rules.py", "test/test_partial_rule_choice.py",
-         "test/test_partial_rule_support.py", "test/test_partial_rule_statistics.py", "test/test_partial_rule_pool.py"]
+TESTS = ["test/test_partial_rules_kernels.py", "test/test_partial_rules.py", "test/test_action_search.py",
+         "test/test_partial_rule_choice.py", "test/test_partial_rule_support.py", "test/test_partial_rule_statistics.py",
+         "test/test_partial_rule_pool.py"]
 
 #: (name, text replaced, replacement, reason it is equivalent or "").
 MUTANTS: list[tuple[str, str, str, str]] = [
@@ -59,8 +60,11 @@ MUTANTS: list[tuple[str, str, str, str]] = [
     ("next_candidate: no clauses for excluded actions", "            if not (x ^ vk) & ck:\n                r[m], v[m] = all_legs & ~ck, x & ~ck",
      "            if False:\n                r[m], v[m] = all_legs & ~ck, x & ~ck", ""),
     ("agreeing: the empty rule kept", "if s != 0 and (action ^ val[s]) & care[s] == 0:", "if (action ^ val[s]) & care[s] == 0:", ""),
-    ("evictable: protected one step longer", "steps - created[s] >= protect", "steps - created[s] > protect", ""),
-    ("evictable: initial rules evictable", "for s in range(n_initial, in_use.size):", "for s in range(0, in_use.size):", ""),
+    ("evictable: protected one step longer", "steps - created[s] >= protect:\n            slots[n]",
+     "steps - created[s] > protect:\n            slots[n]", ""),
+    ("evictable: initial rules evictable",
+     "for s in range(n_initial, in_use.size):\n        if in_use[s] and steps - created[s] >= protect:\n            slots[n]",
+     "for s in range(0, in_use.size):\n        if in_use[s] and steps - created[s] >= protect:\n            slots[n]", ""),
     ("guesses: noise without q_min", "noise = q_min + u[1, k] * (q_max - q_min)", "noise = u[1, k] * (q_max - q_min)", ""),
     ("guesses: interval of e, not 2e", "out[k] = c * (q[s] + 2.0 * e[s]", "out[k] = c * (q[s] + 1.0 * e[s]", ""),
     ("update: e from the new q", "        e[s] = keep * e[s] + (1.0 - keep) * abs(q[s] - target)\n        q[s] = keep * q[s] + (1.0 - keep) * target",
@@ -77,6 +81,37 @@ MUTANTS: list[tuple[str, str, str, str]] = [
     ("claim_sizes: the empty rule's not the rest", "    sizes[-1] = max(1.0, np.float64(np.int64(1) << n_legs) - total)",
      "    sizes[-1] = max(1.0, sizes[-1])", ""),
     ("first_claim: legs not masked", "if (action ^ val[k]) & care[k] == 0:", "if (action ^ val[k]) == 0:", ""),
+    ("find_action: the walk also at a full count", "    if covered < _power_of_two(free):", "    if covered <= _power_of_two(free):", ""),
+    ("find_action: a clause counted in the wrong half", "halves[1 if vv[k] & leg else 0] +=", "halves[0 if vv[k] & leg else 1] +=", ""),
+    ("find_action: the default's half kept when covered", "            if halves[side] >= _power_of_two(free):",
+     "            if halves[side] > 2.0 * _power_of_two(free):", ""),
+    ("find_action: met clauses kept", "if not rr[k] & leg or (1 if vv[k] & leg else 0) == side:",
+     "if True:", ""),
+    ("find_action: the fixed leg left in the clauses", "rr[kept], vv[kept] = rr[k] & ~leg, vv[k] & ~leg",
+     "rr[kept], vv[kept] = rr[k], vv[k]", ""),
+    ("find_action: one point too few to give up", "if len(points) >= np.int64(1) << free:",
+     "if len(points) >= (np.int64(1) << free) - 1:", ""),
+    ("find_action: candidates spread on the wrong legs", "                if c >> j & 1:", "                if c >> (j + 1) & 1:", ""),
+    ("find_action: legs no clause names not from the default", "        return bits | (default & ~fixed)\n    all_points",
+     "        return bits\n    all_points", ""),
+    ("depth first: a matched clause does not cut", "                elif (bits_at[d] & r[k]) == v[k]:",
+     "                elif (bits_at[d] & r[k]) == v[k] and False:", ""),
+    ("depth first: the other order never tried", "        if tried[d] == 2:", "        if tried[d] == 1:", ""),
+    ("best_action: the lowest value first", 'order = keep[np.argsort(-values[keep], kind="mergesort")]',
+     'order = keep[np.argsort(values[keep], kind="mergesort")]', ""),
+    ("best_action: equal values in any order", 'order = keep[np.argsort(-values[keep], kind="mergesort")]',
+     'order = keep[np.argsort(-values[keep], kind="quicksort")[::-1]]', ""),
+    ("best_action: a candidate skipped after a covered one", "            return action, k\n        pos += 1",
+     "            return action, k\n        pos += 2", ""),
+    ("first_unused: protected one step longer", "steps - created[s] >= protect:\n            if wins[s] == 0.0:",
+     "steps - created[s] > protect:\n            if wins[s] == 0.0:", ""),
+    ("first_unused: initial rules evictable",
+     "for s in range(n_initial, in_use.size):\n        if in_use[s] and steps - created[s] >= protect:\n            if wins",
+     "for s in range(0, in_use.size):\n        if in_use[s] and steps - created[s] >= protect:\n            if wins", ""),
+    ("first_unused: the last unused slot", "                if found < 0:\n                    found = s",
+     "                if True:\n                    found = s", ""),
+    ("first_unused: fractional wins not declined", "            elif not wins[s] >= 1.0:\n                return -1",
+     "            elif False:\n                return -1", ""),
 ]
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pv_gait.core.learners import make_learner
-from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, _spread, find_action
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, find_action
 from pv_gait.core.runner import run
 from pv_gait.core.seeding import spawn_rngs
 
@@ -29,11 +29,6 @@ def test_find_action_avoids_the_more_relevant_claims() -> None:
 def test_find_action_searches_past_a_bad_default() -> None:
     clauses = [(L1, 0), (L2, L2)]  # L1 must step, L2 must descend
     assert find_action(0, 0, clauses, default=L2) == L1
-
-
-def test_spread_places_the_bits_of_k_on_the_legs() -> None:
-    assert _spread(0b101, [1, 4, 16]) == 1 + 16 and _spread(0b010, [1, 4, 16]) == 4 and _spread(0, [8]) == 0
-    assert [_spread(k, [2, 32]) for k in range(4)] == [0, 2, 32, 34]
 
 
 def test_find_action_agrees_with_brute_force_on_random_claims() -> None:

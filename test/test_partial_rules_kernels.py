@@ -118,3 +118,43 @@ def test_greedy_never_returns_an_excluded_action_also_when_the_empty_rule_decide
 
     learner = PartialRuleLearner(4, 3, np.random.default_rng(seed))
     assert learner.greedy(np.array([True, False, True, False]), exclude) not in exclude
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.integers(0, 40), st.sampled_from([0.0, 0.0, 0.5, 1.0, 1.7, 3.0]),
+                          st.integers(0, 40)), min_size=2, max_size=30), st.integers(0, 3))
+def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) -> None:
+    """Where it answers, the slot is np.argmin of wins exp(-age / horizon) over the evictable slots,
+    as the eviction computed it; it declines (-1) when no evictable slot is unused or when some
+    evictable slot's wins lie strictly between 0 and 1 (a count a use cannot leave)."""
+    in_use = np.array([u for u, *_ in slots])
+    created = np.array([float(c) for _, c, _, _ in slots])
+    wins = np.array([w for *_, w, _ in slots])
+    last_win = np.array([float(lw) for *_, lw in slots])
+    steps, n_initial = 45, 1
+    found = kernels.first_unused(in_use, created, wins, steps, n_initial, protect)
+    ev, age = kernels.evictable(in_use, created, last_win, steps, n_initial, protect)
+    if found >= 0:
+        assert found == int(ev[np.argmin(wins[ev] * np.exp(-age / 1000.0))])
+    else:
+        assert not (wins[ev] == 0.0).any() or ((wins[ev] > 0.0) & (wins[ev] < 1.0)).any()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 15), st.integers(0, 15), st.integers(-3, 3)), min_size=1, max_size=25),
+       st.sets(st.integers(0, 15), max_size=15), st.integers(0, 15))
+def test_best_action_maximises_the_winners_value_over_the_actions_not_avoided(claims, avoid, default) -> None:
+    """Over 4 legs by brute force: each action's winner is its first claimer; the answer's winner
+    value is the largest over the actions not avoided (and some claimer has it), and the answer is
+    an action its winner claims."""
+    care = np.array([c for c, _, _ in claims] + [0], dtype=np.int64)  # the last claims every action
+    val = care & np.array([v for _, v, _ in claims] + [0], dtype=np.int64)
+    values = np.array([float(x) for *_, x in claims] + [0.0])
+    allowed = [a for a in range(16) if a not in avoid]
+    action, k = kernels.best_action(values, care, val, np.array(sorted(avoid), dtype=np.int64), 15, default)
+    if not allowed:
+        assert (action, k) == (-1, -1)
+        return
+    winner = {a: kernels.first_claim(care, val, a) for a in allowed}
+    assert action in allowed and winner[action] == k
+    assert values[k] == max(values[winner[a]] for a in allowed)

@@ -182,70 +182,10 @@ def find_action(care: int, val: int, clauses: list[tuple[int, int]], default: in
     of them is below half): f steps of one pass over the clauses, no backtracking.
     Only when the sum reaches 2^f does a depth-first search decide.
     """
-    bits = (val & care) | (default & ~care)
-    if all((bits & r) != v for r, v in clauses):
-        return bits
-    span = 0
-    for r, _ in clauses:
-        span |= r
-    legs = [1 << j for j in range(span.bit_length()) if span >> j & 1]
-    fixed, bits = care, val & care
-    open_clauses = clauses
-    free = len(legs)
-    if sum(2.0 ** (free - r.bit_count()) for r, _ in clauses) < 2.0 ** free:
-        for leg in legs:
-            free -= 1
-            halves = [0.0, 0.0]
-            for r, v in open_clauses:
-                if r & leg:
-                    halves[1 if v & leg else 0] += 2.0 ** (free - (r & ~leg).bit_count())
-                else:
-                    halves[0] += 2.0 ** (free - r.bit_count())
-                    halves[1] += 2.0 ** (free - r.bit_count())
-            side = 1 if default & leg else 0
-            if halves[side] >= 2.0 ** free:  # the default's half may be covered: take the other
-                side = 1 - side
-            bits |= leg if side else 0
-            fixed |= leg
-            kept = [(r, v) for r, v in open_clauses if not r & leg or bool(v & leg) == bool(side)]  # others are met
-            open_clauses = [(r & ~leg, v & ~leg) for r, v in kept]
-        return bits | (default & ~fixed)
-    if all(r == span for r, _ in clauses):
-        # Every clause is one point of the 2^f: among any n + 1 distinct candidates one is free.
-        points = {v for _, v in clauses}
-        if len(points) >= 2 ** free:
-            return None
-        base = (val & care) | (default & ~care & ~span)
-        for k in range(len(points) + 1):
-            x = (default ^ _spread(k, legs)) & span
-            if x not in points:
-                return base | x
-    return _search(legs, care, val & care, clauses, default)
-
-
-def _spread(k: int, legs: list[int]) -> int:
-    """The bits of k placed on ``legs`` (bit j of k on legs[j])."""
-    return sum(leg for j, leg in enumerate(legs) if k >> j & 1)
-
-def _search(legs: list[int], fixed: int, bits: int, clauses: list[tuple[int, int]], default: int) -> int | None:
-    """Depth-first over ``legs`` (default bit first); a branch is cut as soon as a clause has all
-    its legs set and equals its orders."""
-    def search(k: int, fixed: int, bits: int, open_clauses: list[tuple[int, int]]) -> int | None:
-        still = []
-        for r, v in open_clauses:
-            if r & ~fixed:
-                still.append((r, v))
-            elif (bits & r) == v:
-                return None  # a clause is fully set and matched: this branch claims nothing new
-        if not still:
-            return bits | (default & ~fixed)
-        leg = legs[k]
-        for bit in (default & leg, ~default & leg):
-            found = search(k + 1, fixed | leg, bits | bit, still)
-            if found is not None:
-                return found
-        return None
-    return search(0, fixed, bits, clauses)
+    r = np.array([clause[0] for clause in clauses], dtype=np.int64)
+    v = np.array([clause[1] for clause in clauses], dtype=np.int64)
+    action = kernels.find_action(care, val, r, v, default)  # compiled: the same integer logic
+    return None if action < 0 else int(action)
 
 
 class PartialRuleLearner:
@@ -350,7 +290,7 @@ class PartialRuleLearner:
         key = self._key(view, care, val) if key is None else key
         if key in self._keys:
             return None
-        if self.in_use.all() and not self._evict():
+        if len(self._keys) == self.capacity and not self._evict():  # every slot holds a rule
             return None
         slot = int(np.argmin(self.in_use))  # the first free slot
         self.view[slot], self._view_bits[slot] = view, kernels.pack(view)
@@ -370,12 +310,19 @@ class PartialRuleLearner:
 
     def _evict(self) -> bool:
         """Remove the least useful rule past its protection (never an initial one); False if none can go."""
-        slots, age = kernels.evictable(self.in_use, self.created, self.last_win, self.steps, self._n_initial,
-                                       self.config.protect)
-        if slots.size == 0:
-            return False
-        useful = self.wins[slots] * np.exp(-age / self._horizon())
-        slot = int(slots[np.argmin(useful)])
+        # A rule never used has usefulness 0, the least there is: no decay to compute while the decay
+        # of a used one cannot underflow to 0 (exp(-700) is a normal double; ages are below steps).
+        slot = -1
+        if self.steps < 700.0 * self._horizon():
+            slot = kernels.first_unused(self.in_use, self.created, self.wins, self.steps, self._n_initial,
+                                        self.config.protect)
+        if slot < 0:
+            slots, age = kernels.evictable(self.in_use, self.created, self.last_win, self.steps, self._n_initial,
+                                           self.config.protect)
+            if slots.size == 0:
+                return False
+            useful = self.wins[slots] * np.exp(-age / self._horizon())
+            slot = int(slots[np.argmin(useful)])
         del self._keys[self._slot_keys[slot]]
         self._slot_keys[slot] = None
         self.in_use[slot] = False
@@ -395,7 +342,7 @@ class PartialRuleLearner:
 
     def _held(self, mask_bits: np.ndarray, features: np.ndarray) -> np.ndarray:
         """Slots in use whose feature mask (a row of ``mask_bits``, packed) the situation holds entirely."""
-        return kernels.held(mask_bits, self.in_use, kernels.pack(features))
+        return kernels.held(mask_bits, self.in_use, features)
 
     def confidence(self, slots: np.ndarray) -> np.ndarray:
         """c = min(beta, f(i)) of the rules in ``slots`` (the seed paper's function)."""
@@ -456,24 +403,11 @@ class PartialRuleLearner:
         rules) for the dominance test, plus one clause pass per partial candidate
         tried; the depth-first fallback is bounded by 2^(legs the candidate leaves free).
         """
-        care, val = claims
-        keep = self._undominated(care, val)
-        order = keep[np.argsort(-values[keep], kind="stable")]
         default = int(self.rng.integers(self.n_actions))  # orders of the legs no rule fixes
         avoid = np.array([int(x) for x in exclude], dtype=np.int64)
-        pos = 0
-        while True:
-            pos, partial, r, v = kernels.next_candidate(order, pos, keep, care, val, avoid, self._all_legs)
-            if pos < 0:
-                break
-            k = int(order[pos])
-            if not partial:
-                return int(val[k]), int(ranked[k])
-            # the clauses: the more relevant claims it overlaps, and the excluded actions it claims
-            action = find_action(int(care[k]), int(val[k]), list(zip(r.tolist(), v.tolist())), default)
-            if action is not None:
-                return action, int(ranked[k])
-            pos += 1
+        action, k = kernels.best_action(values, claims[0], claims[1], avoid, self._all_legs, default)
+        if k >= 0:
+            return int(action), int(ranked[k])
         raise ValueError(f"every action is excluded ({len(avoid)} of {self.n_actions})")
 
     def _claim_sizes(self, care: np.ndarray) -> np.ndarray:
@@ -567,7 +501,7 @@ class PartialRuleLearner:
             key = (self._one_hot_keys[f], self._all_legs, a)
             if key not in self._keys:
                 self._add(self._one_hot[f], self._all_legs, a, key)
-        agree = kernels.agreeing(self.active(features), self.care, self.val, a)
+        agree = kernels.agreeing(self._view_bits, self.in_use, features, self.care, self.val, a)  # active ones
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
         if cfg.credit_correctors and late and erred:
             # The tested rules that predicted this target better than the erring winner (strictly:

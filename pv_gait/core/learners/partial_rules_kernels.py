@@ -19,8 +19,10 @@ from numba import njit
 
 
 @njit(cache=True)
-def held(mask_bits: np.ndarray, in_use: np.ndarray, situation_bits: np.ndarray) -> np.ndarray:
-    """Slots in use whose packed feature mask (a row of ``mask_bits``) lies inside the situation's."""
+def held(mask_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """Slots in use whose packed feature mask (a row of ``mask_bits``) lies inside the situation
+    ``features`` (a boolean vector)."""
+    situation_bits = pack(features)
     out = np.empty(in_use.size, dtype=np.int64)
     n = 0
     for s in range(in_use.size):
@@ -184,8 +186,11 @@ def next_candidate(order: np.ndarray, start: int, keep: np.ndarray, care: np.nda
 
 
 @njit(cache=True)
-def agreeing(active: np.ndarray, care: np.ndarray, val: np.ndarray, action: int) -> np.ndarray:
-    """The rules of ``active`` whose command ``action`` carries out, the empty rule (slot 0) left out."""
+def agreeing(view_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray, care: np.ndarray, val: np.ndarray,
+             action: int) -> np.ndarray:
+    """The active rules (:func:`held` by their views) whose command ``action`` carries out, the empty
+    rule (slot 0) left out."""
+    active = held(view_bits, in_use, features)
     out = np.empty(active.size, dtype=np.int64)
     n = 0
     for s in active:
@@ -289,3 +294,179 @@ def first_claim(care: np.ndarray, val: np.ndarray, action: int) -> int:
         if (action ^ val[k]) & care[k] == 0:
             return k
     return -1
+
+
+@njit(cache=True)
+def _legs_named(x: int) -> int:
+    """How many legs (set bits) ``x`` names."""
+    n = 0
+    while x:
+        x &= x - 1
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _power_of_two(k: int) -> float:
+    """2^k as an exact double (k < 63)."""
+    return np.float64(np.int64(1) << k)
+
+
+@njit(cache=True)
+def find_action(care: int, val: int, r: np.ndarray, v: np.ndarray, default: int) -> int:
+    """An action that agrees with command (care, val) and with none of the clauses (r[k], v[k]), or -1:
+    :func:`~pv_gait.core.learners.partial_rules.find_action`, whose docstring states the method, on
+    the clauses as two arrays. The counts are sums of exact powers of two, added in clause order."""
+    n = r.size
+    bits = (val & care) | (default & ~care)
+    escapes = True
+    for k in range(n):
+        if (bits & r[k]) == v[k]:
+            escapes = False
+            break
+    if escapes:
+        return bits
+    span = 0
+    for k in range(n):
+        span |= r[k]
+    legs = np.empty(63, dtype=np.int64)
+    free = 0
+    for j in range(63):
+        if span >> j & 1:
+            legs[free] = np.int64(1) << j
+            free += 1
+    n_legs = free
+    covered = 0.0
+    for k in range(n):
+        covered += _power_of_two(free - _legs_named(r[k]))
+    if covered < _power_of_two(free):
+        # The counting walk: fix the legs one by one to a half whose covered count is below its size.
+        rr, vv = r.copy(), v.copy()
+        m = n
+        fixed, bits = care, val & care
+        for j in range(n_legs):
+            leg = legs[j]
+            free -= 1
+            halves = np.zeros(2)
+            for k in range(m):
+                if rr[k] & leg:
+                    halves[1 if vv[k] & leg else 0] += _power_of_two(free - _legs_named(rr[k] & ~leg))
+                else:
+                    halves[0] += _power_of_two(free - _legs_named(rr[k]))
+                    halves[1] += _power_of_two(free - _legs_named(rr[k]))
+            side = 1 if default & leg else 0
+            if halves[side] >= _power_of_two(free):  # the default's half may be covered: take the other
+                side = 1 - side
+            if side:
+                bits |= leg
+            fixed |= leg
+            kept = 0
+            for k in range(m):  # the clauses this order does not meet, without the leg
+                if not rr[k] & leg or (1 if vv[k] & leg else 0) == side:
+                    rr[kept], vv[kept] = rr[k] & ~leg, vv[k] & ~leg
+                    kept += 1
+            m = kept
+        return bits | (default & ~fixed)
+    all_points = True
+    for k in range(n):
+        if r[k] != span:
+            all_points = False
+    if all_points:
+        # Every clause is one point of the 2^f: among any n + 1 distinct candidates one is free.
+        points = set()
+        for k in range(n):
+            points.add(v[k])
+        if len(points) >= np.int64(1) << free:
+            return -1
+        base = (val & care) | (default & ~care & ~span)
+        for c in range(len(points) + 1):
+            spread = 0  # the bits of c placed on the legs
+            for j in range(n_legs):
+                if c >> j & 1:
+                    spread |= legs[j]
+            x = (default ^ spread) & span
+            if x not in points:
+                return base | x
+    return _depth_first(legs[:n_legs], care, val & care, r, v, default)
+
+
+@njit(cache=True)
+def _depth_first(legs: np.ndarray, fixed: int, bits: int, r: np.ndarray, v: np.ndarray, default: int) -> int:
+    """Depth-first over ``legs`` (default order first), or -1: a branch is cut as soon as a clause has
+    all its legs set and equals its orders; the first branch with every clause set and unmet wins."""
+    depth = legs.size
+    fixed_at = np.empty(depth + 1, dtype=np.int64)
+    bits_at = np.empty(depth + 1, dtype=np.int64)
+    tried = np.zeros(depth + 1, dtype=np.int64)  # branches of each level taken: 0, 1 or 2
+    fixed_at[0], bits_at[0] = fixed, bits
+    d = 0
+    entering = True
+    while d >= 0:
+        if entering:
+            dead, open_clause = False, False
+            for k in range(r.size):
+                if r[k] & ~fixed_at[d]:
+                    open_clause = True
+                elif (bits_at[d] & r[k]) == v[k]:
+                    dead = True
+                    break
+            if dead:
+                d -= 1
+                entering = False
+                continue
+            if not open_clause:
+                return bits_at[d] | (default & ~fixed_at[d])
+            tried[d] = 0
+        if tried[d] == 2:
+            d -= 1
+            entering = False
+            continue
+        leg = legs[d]
+        bit = default & leg if tried[d] == 0 else ~default & leg
+        tried[d] += 1
+        fixed_at[d + 1], bits_at[d + 1] = fixed_at[d] | leg, bits_at[d] | bit
+        d += 1
+        entering = True
+    return -1
+
+
+@njit(cache=True)
+def best_action(values: np.ndarray, care: np.ndarray, val: np.ndarray, avoid: np.ndarray, all_legs: int,
+                default: int) -> tuple[int, int]:
+    """(action, index of its winner) maximising the winner's value over the actions not in ``avoid``,
+    or (-1, -1): the search of :meth:`~pv_gait.core.learners.partial_rules.PartialRuleLearner._best`
+    over the claims (``care``, ``val``) of the ranked rules and their ``values``. The undominated
+    claims are walked in decreasing value (a stable sort: equal values in relevance order)."""
+    keep = undominated(care, val, all_legs)
+    order = keep[np.argsort(-values[keep], kind="mergesort")]
+    pos = 0
+    while True:
+        pos, partial, r, v = next_candidate(order, pos, keep, care, val, avoid, all_legs)
+        if pos < 0:
+            return -1, -1
+        k = order[pos]
+        if not partial:
+            return val[k], k
+        action = find_action(care[k], val[k], r, v, default)
+        if action >= 0:
+            return action, k
+        pos += 1
+
+
+@njit(cache=True)
+def first_unused(in_use: np.ndarray, created: np.ndarray, wins: np.ndarray, steps: int, n_initial: int,
+                 protect: int) -> int:
+    """The first evictable slot (as :func:`evictable` lists them) that has never been used (wins 0),
+    provided every evictable slot's wins are 0 or at least 1; -1 otherwise. Such a slot is the one
+    the usefulness decay would evict, with no ``exp`` computed: its usefulness is 0, and every used
+    one's is at least exp(-age / horizon) > 0 (a use adds 1 to the decayed count; the caller checks
+    that the decay cannot underflow)."""
+    found = -1
+    for s in range(n_initial, in_use.size):
+        if in_use[s] and steps - created[s] >= protect:
+            if wins[s] == 0.0:
+                if found < 0:
+                    found = s
+            elif not wins[s] >= 1.0:
+                return -1
+    return found
