@@ -14,7 +14,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	@touch $(STAMP)
 
 # The real node graph: three node processes on a local ROS domain, 20,000 steps, the default seed 0.
-# The learner is the one that walks a tripod in the most tuning seeds at this length (pr 11/16,
+# The learner is the one that walks a tripod in the most tuning seeds at this length (pr 12/16,
 # pv 5/16: pv-gait probe --seeds 16 --steps 20000 [--algorithm pv]).
 demo: $(STAMP)
 	$(BIN)/pv-gait bringup --steps 20000 --algorithm pr

@@ -33,6 +33,7 @@ EDGES = [
     (PRConfig, "horizon_growth", [0.0, 2.5], [-0.01], "horizon_growth must be >= 0"),
     (PRConfig, "credit_after", [0, 30000], [-1, 5.0], "credit_after must be an integer >= 0"),
     (PRConfig, "late_explore", [0.0, 1.0], [-0.01, 1.01], r"late_explore must be in \[0, 1\]"),
+    (PRConfig, "explore_from", [0.0, 1.0], [-0.01, 1.01], r"explore_from must be in \[0, 1\]"),
     (QConfig, "alpha", [0.001, 1.0], [0.0, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "epsilon", [0.0, 1.0], [-0.01, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "gamma", [0.0, 0.999], [1.0, -0.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),

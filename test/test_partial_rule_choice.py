@@ -250,14 +250,17 @@ def test_the_search_goes_past_a_partial_candidate_whose_actions_are_all_taken() 
         assert learner.greedy(on, exclude={0b11}) == 0b00 and learner.greedy(on) == 0b11
 
 
-@pytest.mark.parametrize("credit_after, scale", [(0, 0.1), (10 ** 6, 1.0)])
-def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, scale) -> None:
-    """With late_explore 0.1 each guess g becomes q + 0.1 (g - q) once credit_after steps are learned
-    (here from the start), and stays the seed paper's g before (a credit_after never reached). Two
-    rules of q 10 and 7 with wide intervals: the paper's guesses make either win, the scaled ones
-    almost always the first, draw by draw as the formula says."""
+@pytest.mark.parametrize("credit_after, explore_from, scale",
+                         [(0, 1.0, 0.1), (10 ** 6, 1.0, 1.0), (10 ** 6, 0.0, 0.1), (100, 0.5, 1.0)])
+def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, explore_from, scale) -> None:
+    """With late_explore 0.1 each guess g becomes q + 0.1 (g - q) once explore_from x credit_after
+    steps are learned (here from the start: credit_after 0, or explore_from 0), and stays the seed
+    paper's g before (a step count not reached). Two rules of q 10 and 7 with wide intervals: the
+    paper's guesses make either win, the scaled ones almost always the first, draw by draw as the
+    formula says."""
     learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0, late_explore=0.1,
-                                                                           credit_after=credit_after))
+                                                                           credit_after=credit_after,
+                                                                           explore_from=explore_from))
     features = np.array([True, False, False])
     slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
     learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8

@@ -302,7 +302,8 @@ def test_invalid_configuration_is_refused() -> None:
     ("mu_features", -1, 0), ("protect", -1, 0), ("horizon", 0.0, 1e-9), ("horizon_growth", -0.1, 0.0),
     ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
     ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
-    ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0)])
+    ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
+    ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})

@@ -138,6 +138,10 @@ class PRConfig:
     q + late_explore (guess - q): 1 keeps the seed paper's guess, 0 acts on the winners' q alone. The
     gait is found by then and the draws mostly cost reward (tuning seeds, 50,000 steps: 24.34 against
     23.51 with 1; docs/algorithm.md, "Exploring less once the gait is found")."""
+    explore_from: float = 1.0
+    """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
+    by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
+    credit starts."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -157,6 +161,7 @@ class PRConfig:
             "settle_rate must be in [0, 1]": 0.0 <= self.settle_rate <= 1.0,
             "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
+            "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
         })
 
 
@@ -430,7 +435,7 @@ class PartialRuleLearner:
         ranked, claims = self._situation(check_features(features, self.n_features))
         u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
-        if self.config.late_explore < 1.0 and self._late():
+        if self.config.late_explore < 1.0 and self._late(self.config.explore_from):
             guess = self.q[ranked] + self.config.late_explore * (guess - self.q[ranked])
         return self._best(ranked, guess, claims)[0]
 
@@ -512,9 +517,10 @@ class PartialRuleLearner:
         if erred and cfg.tau:
             self._generate(agree, q_old, c_old, target)
 
-    def _late(self) -> bool:
-        """Whether the turnover phase is over: ``credit_after`` steps learned, or settled (``settle_rate``)."""
-        return self.steps >= self.config.credit_after or self.settled_at is not None
+    def _late(self, fraction: float = 1.0) -> bool:
+        """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
+        them), or settled (``settle_rate``)."""
+        return self.steps >= fraction * self.config.credit_after or self.settled_at is not None
 
     def _credit(self, rules: np.ndarray) -> None:
         """Count this step as a use of ``rules``: their decayed usefulness gains 1, once per step
