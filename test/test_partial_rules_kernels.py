@@ -121,12 +121,13 @@ def test_greedy_never_returns_an_excluded_action_also_when_the_empty_rule_decide
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(st.booleans(), st.integers(0, 40), st.sampled_from([0.0, 0.0, 0.5, 1.0, 1.7, 3.0]),
+@given(st.lists(st.tuples(st.booleans(), st.integers(0, 40), st.sampled_from([0.0, 0.0, 5e-324, 0.5, 1.0, 1.7, 3.0]),
                           st.integers(0, 40)), min_size=2, max_size=30), st.integers(0, 3))
 def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) -> None:
     """Where it answers, the slot is np.argmin of wins exp(-age / horizon) over the evictable slots,
     as the eviction computed it; it declines (-1) when no evictable slot is unused or when some
-    evictable slot's wins lie strictly between 0 and 1 (a count a use cannot leave)."""
+    evictable slot's wins lie strictly between 0 and 1 (a count a use cannot leave): the smallest
+    double, 5e-324, decays to 0 here (a horizon of 10 steps) and ties with the unused slots."""
     in_use = np.array([u for u, *_ in slots])
     created = np.array([float(c) for _, c, _, _ in slots])
     wins = np.array([w for *_, w, _ in slots])
@@ -135,7 +136,7 @@ def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) ->
     found = kernels.first_unused(in_use, created, wins, steps, n_initial, protect)
     ev, age = kernels.evictable(in_use, created, last_win, steps, n_initial, protect)
     if found >= 0:
-        assert found == int(ev[np.argmin(wins[ev] * np.exp(-age / 1000.0))])
+        assert found == int(ev[np.argmin(wins[ev] * np.exp(-age / 10.0))])
     else:
         assert not (wins[ev] == 0.0).any() or ((wins[ev] > 0.0) & (wins[ev] < 1.0)).any()
 
