@@ -207,6 +207,23 @@ def test_eviction_spares_the_initial_and_the_protected_rules() -> None:
     assert recent.any()
 
 
+@pytest.mark.parametrize("credit, evicted", [(0.0, 2), (0.1, 1)])
+def test_a_creation_credit_lets_a_long_unused_rule_go_before_a_never_used_one(credit, evicted) -> None:
+    """Slot 1 won 20 times, the last at step 0; slot 2 was made at step 800 and never used. At step
+    1000 (horizon 100) slot 1's usefulness is 20 e^-10 = 0.0009, slot 2's 0 without a creation
+    credit and 0.1 e^-2 = 0.0135 with new_rule_credit 0.1: the least useful goes for the new rule."""
+    learner = PartialRuleLearner(4, 1, np.random.default_rng(0),
+                                 PRConfig(mu=5, protect=10, horizon=100.0, tau=0, new_rule_credit=credit))
+    f = np.eye(4, dtype=bool)
+    for features, action in [(f[0] | f[1], 1), (f[2] | f[3], 0)]:
+        learner.learn(features, action, 1.0, features)
+    assert learner.in_use.all() and np.array_equal(learner.wins[1:], [credit] * 4)  # made, never used
+    learner.steps = 999
+    learner.created[1:], learner.wins[1:], learner.last_win[1:] = [0, 800, 0, 0], [20, credit, 5, 5], [0, 800, 990, 990]
+    learner.learn(f[1], 0, 1.0, f[1])  # makes rule (feature 1, descend)
+    assert learner.rules_removed == 1 and learner.rule(evicted) == ((1,), {0: False})
+
+
 def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     """Usefulness = wins decayed by exp(-(now - last win) / horizon); the least useful rule past its
     protection goes, its slot and key are freed, and the new rule takes the slot. When every rule
@@ -303,7 +320,7 @@ def test_invalid_configuration_is_refused() -> None:
     ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
     ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
     ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
-    ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0)])
+    ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})

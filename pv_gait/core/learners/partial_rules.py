@@ -138,6 +138,11 @@ class PRConfig:
     q + late_explore (guess - q): 1 keeps the seed paper's guess, 0 acts on the winners' q alone. The
     gait is found by then and the draws mostly cost reward (tuning seeds, 50,000 steps: 24.34 against
     23.51 with 1; docs/algorithm.md, "Exploring less once the gait is found")."""
+    new_rule_credit: float = 0.0
+    """The usefulness a rule starts with: its creation counts as this many uses, decaying from then
+    on as wins do (0: a rule never used is evicted before every used one, however long ago). 0 by
+    default: 0.1 lifts K = 100 on the tuning seeds (23.73 against 17.86, 20 tripod seeds against 9)
+    but costs K = 6 (22.55 against 23.14; docs/algorithm.md, "A creation credit for new rules")."""
     explore_from: float = 1.0
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
@@ -162,6 +167,7 @@ class PRConfig:
             "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
             "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
+            "new_rule_credit must be >= 0": self.new_rule_credit >= 0.0,
         })
 
 
@@ -305,7 +311,8 @@ class PartialRuleLearner:
         self._support_bits[slot] = self._untested_bits if slot else 0
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
-        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.wins[slot] = self.r[slot] = 0.0
+        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.r[slot] = 0.0
+        self.wins[slot] = self.config.new_rule_credit
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
         self._keys[key], self._slot_keys[slot] = slot, key
