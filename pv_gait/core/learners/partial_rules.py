@@ -324,8 +324,8 @@ class PartialRuleLearner:
         """Remove the least useful rule past its protection (never an initial one); False if none can go."""
         # A rule never used has usefulness 0, the least there is: no decay to compute while the decay
         # of a used one cannot underflow to 0 (exp(-700) is a normal double; ages are below steps).
-        slot = -1
-        if self.steps < 700.0 * self._horizon():
+        slot, horizon = -1, self._horizon()
+        if self.steps < 700.0 * horizon:
             slot = kernels.first_unused(self.in_use, self.created, self.wins, self.steps, self._n_initial,
                                         self.config.protect)
         if slot < 0:
@@ -333,7 +333,7 @@ class PartialRuleLearner:
                                            self.config.protect)
             if slots.size == 0:
                 return False
-            useful = self.wins[slots] * np.exp(-age / self._horizon())
+            useful = self.wins[slots] * np.exp(-age / horizon)
             slot = int(slots[np.argmin(useful)])
         del self._keys[self._slot_keys[slot]]
         self._slot_keys[slot] = None
@@ -443,7 +443,8 @@ class PartialRuleLearner:
         u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
         if self.config.late_explore < 1.0 and self._late(self.config.explore_from):
-            guess = self.q[ranked] + self.config.late_explore * (guess - self.q[ranked])
+            q = self.q[ranked]
+            guess = q + self.config.late_explore * (guess - q)
         return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:

@@ -201,15 +201,22 @@ def agreeing(view_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray, ca
 
 
 @njit(cache=True)
+def _may_go(s: int, in_use: np.ndarray, created: np.ndarray, steps: int, n_initial: int, protect: int) -> bool:
+    """Whether slot ``s`` holds a rule that may be evicted: in use, not initial, and at least
+    ``protect`` steps old."""
+    return s >= n_initial and in_use[s] and steps - created[s] >= protect
+
+
+@njit(cache=True)
 def evictable(in_use: np.ndarray, created: np.ndarray, last_win: np.ndarray, steps: int, n_initial: int,
               protect: int) -> tuple[np.ndarray, np.ndarray]:
-    """(slots, steps since their last win) of the rules in use that may be evicted: not initial, and
-    at least ``protect`` steps old. The decay exp(-age / horizon) is left to numpy (see above)."""
+    """(slots, steps since their last win) of the rules that may be evicted (:func:`_may_go`). The
+    decay exp(-age / horizon) is left to numpy (see above)."""
     slots = np.empty(in_use.size, dtype=np.int64)
     age = np.empty(in_use.size)
     n = 0
-    for s in range(n_initial, in_use.size):
-        if in_use[s] and steps - created[s] >= protect:
+    for s in range(in_use.size):
+        if _may_go(s, in_use, created, steps, n_initial, protect):
             slots[n], age[n] = s, steps - last_win[s]
             n += 1
     return slots[:n], age[:n]
@@ -351,9 +358,10 @@ def find_action(care: int, val: int, r: np.ndarray, v: np.ndarray, default: int)
             for k in range(m):
                 if rr[k] & leg:
                     halves[1 if vv[k] & leg else 0] += _power_of_two(free - _legs_named(rr[k] & ~leg))
-                else:
-                    halves[0] += _power_of_two(free - _legs_named(rr[k]))
-                    halves[1] += _power_of_two(free - _legs_named(rr[k]))
+                else:  # the leg is free in this clause: it covers as much of either half
+                    half = _power_of_two(free - _legs_named(rr[k]))
+                    halves[0] += half
+                    halves[1] += half
             side = 1 if default & leg else 0
             if halves[side] >= _power_of_two(free):  # the default's half may be covered: take the other
                 side = 1 - side
@@ -462,8 +470,8 @@ def first_unused(in_use: np.ndarray, created: np.ndarray, wins: np.ndarray, step
     one's is at least exp(-age / horizon) > 0 (a use adds 1 to the decayed count; the caller checks
     that the decay cannot underflow)."""
     found = -1
-    for s in range(n_initial, in_use.size):
-        if in_use[s] and steps - created[s] >= protect:
+    for s in range(in_use.size):
+        if _may_go(s, in_use, created, steps, n_initial, protect):
             if wins[s] == 0.0:
                 if found < 0:
                     found = s
