@@ -104,6 +104,12 @@ MUTANTS: list[tuple[str, str, str, str]] = [
      "                if True:\n                    found = s", ""),
     ("first_unused: fractional wins not declined", "            elif not wins[s] >= 1.0:\n                return -1",
      "            elif False:\n                return -1", ""),
+    ("fade: the forget-th idle visit not enough", "        if idle[s] >= forget:", "        if idle[s] > forget:", ""),
+    ("fade: an update does not restart the count", "    for s in updated:\n        idle[s] = 0.0",
+     "    for s in updated:\n        idle[s] = idle[s]", ""),
+    ("fade: the count not restarted after a fade", "            i[s] = max(i[s] - 1.0, 0.0)\n            idle[s] = 0.0",
+     "            i[s] = max(i[s] - 1.0, 0.0)", ""),
+    ("fade: i below 0", "            i[s] = max(i[s] - 1.0, 0.0)", "            i[s] = i[s] - 1.0", ""),
 ]
 
 

@@ -35,6 +35,7 @@ EDGES = [
     (PRConfig, "late_explore", [0.0, 1.0], [-0.01, 1.01], r"late_explore must be in \[0, 1\]"),
     (PRConfig, "explore_from", [0.0, 1.0], [-0.01, 1.01], r"explore_from must be in \[0, 1\]"),
     (PRConfig, "new_rule_credit", [0.0, 2.5], [-0.01], "new_rule_credit must be >= 0"),
+    (PRConfig, "forget", [0, 100], [-1, 1.5], "forget must be an integer >= 0"),
     (QConfig, "alpha", [0.001, 1.0], [0.0, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "epsilon", [0.0, 1.0], [-0.01, 1.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),
     (QConfig, "gamma", [0.0, 0.999], [1.0, -0.01], "need 0 < alpha <= 1, 0 <= epsilon <= 1, 0 <= gamma < 1"),

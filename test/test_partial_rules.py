@@ -320,7 +320,8 @@ def test_invalid_configuration_is_refused() -> None:
     ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
     ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
     ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
-    ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0)])
+    ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0),
+    ("forget", -1, 0), ("forget", 1.5, 1)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})
@@ -376,6 +377,52 @@ def test_credit_applies_only_after_credit_after_steps() -> None:
     assert learner.winner(here, 1) == bad and learner.last_win[bad] == 3
     learner.learn(here, 0, 60.0, there)  # step 5
     assert learner.last_win[bad] == 5
+
+
+@pytest.mark.parametrize("guard_early", [False, True])
+@pytest.mark.parametrize("bad_reward", [-50.0, 0.5])
+def test_guard_early_credits_the_rules_of_vetoed_commands_during_the_turnover_phase(guard_early: bool,
+                                                                                     bad_reward: float) -> None:
+    """Long before credit_after, guard_early counts the rule that decides a vetoed command (its mean
+    reward -50) as used although the command is not executed; a rule whose command is poor but no
+    loss (0.5) is not, nor is any without guard_early. r is learned, and stored, only with it."""
+    config = PRConfig(tau=0, guard_early=guard_early, credit_after=100)
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
+    here, there = np.array([True, False]), np.array([False, True])
+    for _ in range(3):
+        learner.learn(here, 1, bad_reward, there)
+    bad = learner._keys[learner._key(here, 1, 1)]
+    assert learner.r[bad] == (bad_reward if guard_early else 0.0) and learner.last_win[bad] == 3
+    learner.learn(here, 0, 60.0, there)  # step 4: descending is executed, the bad rule decides "step"
+    assert learner.winner(here, 1) == bad
+    assert learner.last_win[bad] == (4 if guard_early and bad_reward < 0 else 3)
+    assert learner.values_stored == (11 if guard_early else 10) * config.mu
+
+
+@pytest.mark.parametrize("forget, credit_after, lost", [(10, 100, 2), (10, 34, 1), (0, 100, 0)])
+def test_forget_fades_the_rules_that_compete_without_being_updated_during_the_turnover_phase(
+        forget: int, credit_after: int, lost: int) -> None:
+    """A rule confident after 14 hits at "step" in one situation (steps 1-14), unseen for 10 steps,
+    then competing there for 20 steps while "descend" is executed: with forget 10 it loses one unit of
+    evidence at its 10th and 20th idle visit (the steps elsewhere do not count), once when the
+    turnover phase ends at step 34, never without forget. The executed rule keeps its evidence."""
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
+                                 PRConfig(tau=0, forget=forget, credit_after=credit_after))
+    here, there = np.array([True, False]), np.array([False, True])
+    for _ in range(14):
+        learner.learn(here, 1, 5.0, there)  # the same target every time: a hit from the second update on
+    rule = learner._keys[learner._key(here, 1, 1)]
+    assert learner.i[rule] == 14
+    for _ in range(10):
+        learner.learn(there, 0, 1.0, there)
+    assert learner.i[rule] == 14 and learner.idle[rule] == 0
+    for _ in range(20):
+        learner.learn(here, 0, 5.0, there)
+        assert rule in learner.ranking(here)
+    assert learner.i[rule] == 14 - lost and learner.i[0] == 0  # the empty rule, always idle, stays at 0
+    executed = learner._keys[learner._key(here, 1, 0)]
+    assert learner.i[executed] > 0 and learner.idle[executed] == 0
+    assert learner.values_stored == (11 if forget else 10) * learner.capacity
 
 
 @pytest.mark.parametrize("on_hits", [False, True])

@@ -162,7 +162,7 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
 
 #: The arrays that are a partial-rule learner's whole state.
 PR_ARRAYS = ("view", "support", "care", "val", "in_use", "q", "e", "i", "uses", "r", "seen_step", "seen_descend",
-             "wins", "last_win", "created")
+             "wins", "last_win", "created", "idle")
 
 
 def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
@@ -180,7 +180,7 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(not arrays["support"][0].any(), "the empty rule has a support")
     _need(not (arrays["view"] & ~arrays["support"])[in_use].any(), "a rule's support lacks a feature of its view")
     _need(bool(np.all((care >= 0) & (care <= learner._all_legs) & ((val & ~care) == 0))), "commands outside the legs")
-    stats = np.stack([arrays[k] for k in ("q", "e", "i", "uses", "r", "wins", "last_win", "created")])
+    stats = np.stack([arrays[k] for k in ("q", "e", "i", "uses", "r", "wins", "last_win", "created", "idle")])
     _need(bool(np.all(np.isfinite(stats))), "statistics contain NaN or infinity")
     i = arrays["i"]
     _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")

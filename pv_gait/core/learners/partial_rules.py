@@ -16,9 +16,10 @@ Names, explained once (docs/algorithm.md, section "Partial rules"):
           how many interval half-widths it misses by).
 - c[w]    confidence beta * smoothstep(i / eta), in [0, beta] (pv's sigmoid-like table).
 - m[w]    learning rate max(alpha, 1 - c): the seed paper's 1 - c, floored at alpha.
-- r[w]    mean immediate reward of w's updates (with ``credit_vetoes`` only).
+- r[w]    mean immediate reward of w's updates (with ``credit_vetoes`` or ``guard_early`` only).
 - relevance c / (1 + e) (the seed paper's rho times c); the *winner* for an
           action is the most relevant competing rule that claims it.
+- idle[w] times w competed since its last update (with ``forget`` only).
 - support[w] the features present at every update of w; w competes only in
           situations that hold all of them (``tested_situations``).
 - gamma   discount.  beta  top confidence.  eta  evidence for full confidence.
@@ -143,6 +144,21 @@ class PRConfig:
     on as wins do (0: a rule never used is evicted before every used one, however long ago). 0 by
     default: 0.1 lifts K = 100 on the tuning seeds (23.73 against 17.86, 20 tripod seeds against 9)
     but costs K = 6 (22.55 against 23.14; docs/algorithm.md, "A creation credit for new rules")."""
+    guard_early: bool = False
+    """Before ``credit_after`` as well, count as used the deciding rules whose mean reward r < 0 (the
+    ``credit_vetoes`` test, from the first step): the rules that keep the learner from a vetoed
+    command are kept through the turnover phase too. Adds r, one value per rule. Meant to go with
+    ``new_rule_credit``, which otherwise evicts them first; off: with it, K = 6 keeps its first gait
+    (tuning seeds: 20.31, 10 tripod seeds of 20; docs/algorithm.md, "Fading the rules that lock a
+    command out")."""
+    forget: int = 0
+    """During the turnover phase (the first ``credit_after`` steps), a rule that competes this many
+    times without being updated (its command not executed where it is active) loses one unit of its
+    confidence index (0: never): a confident estimate made early, of a command no longer tried,
+    fades instead of locking the command out, while the rules of situations seldom met keep theirs.
+    0 by default: 100 walks a tripod in every tuning seed at each irrelevant-feature arm (K = 100:
+    22.82 against 17.86) but loses one seed's greedy policy at K = 0 and a third of the speed while
+    the learner searches (docs/algorithm.md, "Fading the rules that lock a command out")."""
     explore_from: float = 1.0
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
@@ -168,6 +184,7 @@ class PRConfig:
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
             "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
             "new_rule_credit must be >= 0": self.new_rule_credit >= 0.0,
+            "forget must be an integer >= 0": isinstance(self.forget, int) and self.forget >= 0,
         })
 
 
@@ -236,6 +253,7 @@ class PartialRuleLearner:
         self.wins = np.zeros(mu)  # usefulness: decayed count of wins (after credit_after also decisions, corrections)
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
+        self.idle = np.zeros(mu)  # times competed since the last update (or the last fade)
         self._rebuild_index()  # the packed masks and the rule keys (none yet)
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
         self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
@@ -269,10 +287,15 @@ class PartialRuleLearner:
     @property
     def values_stored(self) -> int:
         """Ten learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, the support
-        mask, wins, last win, creation step): 10 * mu, and 11 * mu with ``credit_vetoes`` (r), mu the
-        slots (:attr:`capacity`). As in the paper's accounting for views, the rules' features and
-        commands are not counted."""
-        return (11 if self.config.credit_vetoes else 10) * self.capacity
+        mask, wins, last win, creation step): 10 * mu, mu the slots (:attr:`capacity`); one more per
+        slot with ``credit_vetoes`` or ``guard_early`` (r), and one with ``forget`` (idle). As in the
+        paper's accounting for views, the rules' features and commands are not counted."""
+        return (10 + int(self._tracks_reward) + int(self.config.forget > 0)) * self.capacity
+
+    @property
+    def _tracks_reward(self) -> bool:
+        """Whether r is learned (``credit_vetoes`` or ``guard_early`` reads it)."""
+        return self.config.credit_vetoes or self.config.guard_early
 
     def rule(self, slot: int) -> tuple[tuple[int, ...], dict[int, bool]]:
         """(feature indices, {leg: steps?}) of the rule in ``slot``."""
@@ -315,6 +338,7 @@ class PartialRuleLearner:
         self.wins[slot] = self.config.new_rule_credit
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
+        self.idle[slot] = 0.0
         self._keys[key], self._slot_keys[slot] = slot, key
         self._version += 1
         self.rules_generated += 1
@@ -479,12 +503,16 @@ class PartialRuleLearner:
         cfg = self.config
         w = self.winner(features, a)
         late = self._late()
-        credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late
+        fading = cfg.forget > 0 and not late
+        if fading:  # the rules that compete here, before the updates change the ranking
+            competing = self._situation(features)[0]
+        guard_early = cfg.guard_early and not late
+        credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late or guard_early
         if credit_deciders:  # every winner of an action of this situation
             ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
-            if not cfg.credit_deciders:  # w is among them: no more relevant rule's claim holds its action
-                loss = self.r[deciders] if cfg.credit_vetoes else self.q[deciders]
+            if not (cfg.credit_deciders and late):  # w is among them: no more relevant rule's claim holds its action
+                loss = self.r[deciders] if cfg.credit_vetoes or guard_early else self.q[deciders]
                 deciders = deciders[(loss < 0.0) | (deciders == w)]
         if next_action is None:
             bootstrap = self.value(next_features)
@@ -524,6 +552,14 @@ class PartialRuleLearner:
         self._update(agree, features, a, target, float(reward))
         if erred and cfg.tau:
             self._generate(agree, q_old, c_old, target)
+        if fading:
+            self._fade(competing, agree)
+
+    def _fade(self, competing: np.ndarray, updated: np.ndarray) -> None:
+        """Count a visit without an update for the ``competing`` rules not among the ``updated``
+        ones (whose count restarts); at ``forget`` such visits a rule loses one unit of evidence."""
+        kernels.fade(competing, updated, self.idle, self.i, self.config.forget)
+        self._version += 1
 
     def _late(self, fraction: float = 1.0) -> bool:
         """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
@@ -542,12 +578,12 @@ class PartialRuleLearner:
         """The seed paper's statistics update (Algorithm 3) on ``rules``, active in the situation
         ``features``: rate m = max(alpha, 1 - c); the confidence index moves +1 (up to eta) when the
         target falls in [q - 2e, q + 2e], else down by 1 (or in proportion to the miss); the support
-        keeps only the features this situation has; with ``credit_vetoes`` r follows the reward at
+        keeps only the features this situation has; with ``credit_vetoes`` or ``guard_early`` r follows the reward at
         q's rate."""
         cfg = self.config
         inside = kernels.update(rules, self._c_table, self.q, self.e, self.i, self.r, self.uses, self.seen_step,
                                 self.seen_descend, a, self._all_legs, target, reward, cfg.alpha, cfg.eta,
-                                cfg.proportional, cfg.credit_vetoes)
+                                cfg.proportional, self._tracks_reward)
         self._tested_in(rules[inside] if cfg.support_on_hits else rules, features)  # bumps _version
 
     def _tested_in(self, rules: np.ndarray, features: np.ndarray) -> None:

@@ -478,3 +478,18 @@ def first_unused(in_use: np.ndarray, created: np.ndarray, wins: np.ndarray, step
             elif not wins[s] >= 1.0:
                 return -1
     return found
+
+
+@njit(cache=True)
+def fade(competing: np.ndarray, updated: np.ndarray, idle: np.ndarray, i: np.ndarray, forget: int) -> None:
+    """One visit of a situation for the fading of PartialRuleLearner._fade, in place: the ``competing``
+    rules count an idle visit, the ``updated`` ones restart from 0, and a rule at ``forget`` idle
+    visits loses one unit of its confidence index and starts counting again."""
+    for s in competing:
+        idle[s] += 1.0
+    for s in updated:
+        idle[s] = 0.0
+    for s in competing:
+        if idle[s] >= forget:
+            i[s] = max(i[s] - 1.0, 0.0)
+            idle[s] = 0.0
