@@ -224,3 +224,34 @@ def test_the_greedy_policy_passes_watched_to_its_guard_and_a_reset_forgets_the_b
     policy.reset()
     assert policy.guard.exclude(A) == ()
     GreedyPolicy(trained_q(values), loop_guard=False).reset()  # no guard: nothing to forget, no error
+
+
+@pytest.mark.parametrize("keep_no_ops", [False, True])
+def test_keep_no_ops_keeps_a_command_that_changed_nothing_barred_after_progress(keep_no_ops: bool) -> None:
+    """The cycle of the greedy policy of docs/algorithm.md ("Fading the rules that lock a command
+    out"): in A, 3 changes nothing and gains nothing; the bar on it is lifted by the next rewarded step
+    unless keep_no_ops keeps it, while a loop through B is forgiven by the reward as before. A new
+    episode forgets both."""
+    guard = LoopGuard(4, keep_no_ops=keep_no_ops)
+    guard.exclude(A)
+    guard.record(A, 3, 0.0)
+    assert guard.exclude(A) == (3,)  # back in A at once
+    guard.record(A, 2, 0.0)
+    guard.exclude(B)
+    guard.record(B, 1, 0.0)
+    assert guard.exclude(A) == (3,)  # back in A through B: 1 is barred in B
+    guard.record(A, 0, 50.0)  # progress
+    assert guard.exclude(B) == ()  # the loop's bar is lifted either way
+    guard.record(B, 2, 50.0)
+    assert guard.exclude(A) == ((3,) if keep_no_ops else ())
+    guard.reset()
+    assert guard.exclude(A) == ()
+
+
+def test_keep_no_ops_starts_over_when_every_command_is_barred() -> None:
+    guard = LoopGuard(2, keep_no_ops=True)
+    guard.exclude(A)
+    guard.record(A, 0, 0.0)
+    assert guard.exclude(A) == (0,)
+    guard.record(A, 1, -50.0)
+    assert guard.exclude(A) == ()  # both changed nothing: nothing is left to take, so nothing is barred

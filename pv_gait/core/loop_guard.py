@@ -18,7 +18,8 @@ that never comes back to a situation without progress is not changed at all:
 a walking gait comes back to its situations with reward gained every cycle.
 
 docs/algorithm.md, "The deployable policy", gives what it buys for each
-learner, measured with and without it.
+learner, measured with and without it, and what the option ``keep_no_ops``
+(a command that changed nothing stays barred where it did) measured.
 """
 
 from __future__ import annotations
@@ -31,20 +32,24 @@ import numpy as np
 class LoopGuard:
     """The commands a deterministic policy must not take now, from what it did and gained since."""
 
-    def __init__(self, n_actions: int, memory: int = 256, watched: "int | None" = None) -> None:
+    def __init__(self, n_actions: int, memory: int = 256, watched: "int | None" = None,
+                 keep_no_ops: bool = False) -> None:
         """``n_actions``: the policy's commands (a situation where all are barred starts over);
         ``memory``: situations remembered (the most recent ones); a loop through more of them goes
         unnoticed, which bounds the guard's memory on a robot that runs for days; ``watched``: the
         leading features that make a situation (the robot's posture, as a progress checker watches
         the pose), None for all of them. Sensors that change at every step whatever the robot does
-        make every observation new, and a guard keyed on them never sees a loop."""
+        make every observation new, and a guard keyed on them never sees a loop. ``keep_no_ops``: a
+        command that left the robot where it was without a reward (a no-op or a veto) stays barred
+        there until the episode ends; a rewarded step lifts only the other bars (off: it lifts all)."""
         checked = {"n_actions": n_actions, "memory": memory} | ({} if watched is None else {"watched": watched})
         for name, value in checked.items():
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        self.n_actions, self.memory, self.watched = n_actions, memory, watched
+        self.n_actions, self.memory, self.watched, self.keep_no_ops = n_actions, memory, watched, keep_no_ops
         self._visited: OrderedDict[bytes, int] = OrderedDict()  # situation -> step of its last visit
         self._barred: dict[bytes, set[int]] = {}  # situation -> commands barred there until progress
+        self._no_ops: dict[bytes, set[int]] = {}  # situation -> commands that changed nothing there (keep_no_ops)
         self._previous: "tuple[bytes, int] | None" = None  # the last (situation, command) taken
         self._steps = 0
         self._progress = -1  # the last step whose reward was positive
@@ -61,10 +66,13 @@ class LoopGuard:
             situation, command = self._previous
             barred = self._barred.setdefault(situation, set())
             barred.add(command)
-            if len(barred) == self.n_actions:  # every command was tried there: start over
+            if self.keep_no_ops and situation == key:  # it stayed where it was: it will again
+                self._no_ops.setdefault(key, set()).add(command)
+            if len(barred | self._no_ops.get(situation, set())) == self.n_actions:  # all tried: start over
                 barred.clear()
+                self._no_ops.pop(situation, None)
             self.loops += 1
-        return tuple(sorted(self._barred.get(key, ())))
+        return tuple(sorted(self._barred.get(key, set()) | self._no_ops.get(key, set())))
 
     def _key(self, features: np.ndarray) -> bytes:
         """The situation ``features`` make: the watched ones."""
@@ -85,6 +93,7 @@ class LoopGuard:
         while len(self._visited) > self.memory:
             forgotten, _ = self._visited.popitem(last=False)
             self._barred.pop(forgotten, None)
+            self._no_ops.pop(forgotten, None)
         self._previous = (key, int(action))
         if reward > 0.0:
             self._progress = self._steps
@@ -95,5 +104,6 @@ class LoopGuard:
         """Forget every situation (a new episode: the robot was set in a new posture)."""
         self._visited.clear()
         self._barred.clear()
+        self._no_ops.clear()
         self._previous = None
         self._steps, self._progress = 0, -1

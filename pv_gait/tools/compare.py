@@ -76,16 +76,16 @@ class Outcome:
 
 
 def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskConfig, seed: int,
-             steps: int = EVAL_STEPS, loop_guard: bool = True) -> float:
+             steps: int = EVAL_STEPS, loop_guard: bool = True, keep_no_ops: bool = False) -> float:
     """Average reward of ``policy(obs, exclude) -> action`` (the best action not in ``exclude``) over
     ``steps`` steps of ``task``, without learning; with ``loop_guard`` (the deployable policy) a
     :class:`~pv_gait.core.loop_guard.LoopGuard` names the actions to exclude, else none are. The guard
     watches the robot's posture, the 24 leg features: irrelevant features are drawn anew at every step,
     and keyed on them the guard would never see the robot come back (docs/algorithm.md, "The
-    deployable policy")."""
+    deployable policy"). ``keep_no_ops``: the guard's option of that name."""
     env = make_env(task)
     obs, _ = env.reset(seed=EVAL_SEED_OFFSET + seed)
-    guard = LoopGuard(int(env.action_space.n), watched=N_LEG_FEATURES) if loop_guard else None
+    guard = LoopGuard(int(env.action_space.n), watched=N_LEG_FEATURES, keep_no_ops=keep_no_ops) if loop_guard else None
     total = 0.0
     for _ in range(steps):
         action = policy(obs, guard.exclude(obs) if guard is not None else ())
@@ -101,9 +101,11 @@ def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskCon
     return total / steps
 
 
-def evaluate_learner(learner: Any, task: TaskConfig, seed: int, loop_guard: bool = True) -> float:
+def evaluate_learner(learner: Any, task: TaskConfig, seed: int, loop_guard: bool = True,
+                     keep_no_ops: bool = False) -> float:
     """:func:`evaluate` of ``learner``'s greedy policy (learning off, no exploration)."""
-    return evaluate(lambda obs, exclude: learner.greedy(obs.view(bool), exclude), task, seed, loop_guard=loop_guard)
+    return evaluate(lambda obs, exclude: learner.greedy(obs.view(bool), exclude), task, seed, loop_guard=loop_guard,
+                    keep_no_ops=keep_no_ops)
 
 
 def run_job(job: Job, evaluate_greedy: bool = True) -> Outcome:

@@ -65,13 +65,14 @@ class ProbeRun:
     """The online rewards binned (arms.bin_rewards), for the mean curve's crossing."""
 
 
-def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig]) -> ProbeRun:
+def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig, bool]) -> ProbeRun:
     """Run one seed (a process pool job)."""
-    algorithm, settings, seed, steps, task = job
+    algorithm, settings, seed, steps, task, keep_no_ops = job
     keyword, cls = CONFIGS[algorithm]
     result = run(algorithm, seed, steps, task, **{keyword: cls(**settings)})
     curve = bin_rewards(result.rewards)
-    return ProbeRun(seed, float(final_means(curve)), final_tripod(result), evaluate_learner(result.learner, task, seed),
+    return ProbeRun(seed, float(final_means(curve)), final_tripod(result),
+                    evaluate_learner(result.learner, task, seed, keep_no_ops=keep_no_ops),
                     evaluate_learner(result.learner, task, seed, loop_guard=False), curve)
 
 
@@ -79,7 +80,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     settings = parse_settings(args.algorithm, args.set)
     task = TaskConfig(n_irrelevant=args.k, irrelevant_rate=args.rate)
     seeds = range(TUNE_SEED_BASE, TUNE_SEED_BASE + args.seeds)
-    jobs = [(args.algorithm, settings, seed, args.steps, task) for seed in seeds]
+    jobs = [(args.algorithm, settings, seed, args.steps, task, args.keep_no_ops) for seed in seeds]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = list(pool.map(probe_seed, jobs))
     for r in runs:
@@ -87,7 +88,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
               f"(without the loop guard {r.plain_greedy:6.2f})")
     finals, greedies = np.array([r.final for r in runs]), np.array([r.greedy for r in runs])
     plain = np.array([r.plain_greedy for r in runs])
-    described = (" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")
+    described = ((" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")
+                 + (", the guard keeping no-op bars" if args.keep_no_ops else ""))
     print(f"{args.algorithm} {described}, {args.steps} steps, tuning seeds {seeds.start}-{seeds.stop - 1}: "
           f"final {finals.mean():.2f} +- {finals.std():.2f}, tripod {sum(r.tripod for r in runs)}/{len(runs)}, "
           f"greedy {greedies.mean():.2f} +- {greedies.std():.2f} (without the loop guard {plain.mean():.2f} +- "
@@ -115,4 +117,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--rate", type=unit_interval, default=0.5,
                    help="probability that an irrelevant feature is active (default 0.5)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
+    p.add_argument("--keep-no-ops", action="store_true",
+                   help="the greedy policy's loop guard keeps a command that changed nothing barred (LoopGuard)")
     p.set_defaults(func=cmd_probe)
