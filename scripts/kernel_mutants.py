@@ -60,7 +60,7 @@ MUTANTS: list[tuple[str, str, str, str]] = [
     ("next_candidate: no clauses for excluded actions", "            if not (x ^ vk) & ck:\n                r[m], v[m] = all_legs & ~ck, x & ~ck",
      "            if False:\n                r[m], v[m] = all_legs & ~ck, x & ~ck", ""),
     ("agreeing: the empty rule kept", "if s != 0 and (action ^ val[s]) & care[s] == 0:", "if (action ^ val[s]) & care[s] == 0:", ""),
-    ("_may_go: protected one step longer", "steps - created[s] >= protect", "steps - created[s] > protect", ""),
+    ("_may_go: protected one step longer", "steps - created >= protect", "steps - created > protect", ""),
     ("_may_go: initial rules evictable", "return s >= n_initial and", "return s >= 0 and", ""),
     ("guesses: noise without q_min", "noise = q_min + u[1, k] * (q_max - q_min)", "noise = u[1, k] * (q_max - q_min)", ""),
     ("guesses: interval of e, not 2e", "out[k] = c * (q[s] + 2.0 * e[s]", "out[k] = c * (q[s] + 1.0 * e[s]", ""),

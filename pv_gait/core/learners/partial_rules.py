@@ -157,7 +157,7 @@ class PRConfig:
     confidence index (0: never): a confident estimate made early, of a command no longer tried,
     fades instead of locking the command out, while the rules of situations seldom met keep theirs.
     0 by default: 100 walks a tripod in every tuning seed at each irrelevant-feature arm (K = 100:
-    22.82 against 17.86) but loses one seed's greedy policy at K = 0 and a third of the speed while
+    22.82 against 17.86) but loses one seed's greedy policy at K = 0 and a quarter of the speed while
     the learner searches (docs/algorithm.md, "Fading the rules that lock a command out")."""
     explore_from: float = 1.0
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
