@@ -334,11 +334,10 @@ class PartialRuleLearner:
         self._support_bits[slot] = self._untested_bits if slot else 0
         self.care[slot], self.val[slot] = care, val
         self.in_use[slot] = True
-        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.r[slot] = 0.0
+        self.q[slot] = self.e[slot] = self.i[slot] = self.uses[slot] = self.r[slot] = self.idle[slot] = 0.0
         self.wins[slot] = self.config.new_rule_credit
         self.seen_step[slot] = self.seen_descend[slot] = 0
         self.last_win[slot] = self.created[slot] = self.steps
-        self.idle[slot] = 0.0
         self._keys[key], self._slot_keys[slot] = slot, key
         self._version += 1
         self.rules_generated += 1
@@ -504,12 +503,11 @@ class PartialRuleLearner:
         w = self.winner(features, a)
         late = self._late()
         fading = cfg.forget > 0 and not late
-        if fading:  # the rules that compete here, before the updates change the ranking
-            competing = self._situation(features)[0]
         guard_early = cfg.guard_early and not late
         credit_deciders = (cfg.credit_deciders or cfg.credit_losses or cfg.credit_vetoes) and late or guard_early
+        if fading or credit_deciders:  # the competing rules (w among them), read before the updates change them
+            ranked, (care, val) = self._situation(features)
         if credit_deciders:  # every winner of an action of this situation
-            ranked, (care, val) = self._situation(features)  # (w among them), read while it is cached
             deciders = ranked[self._undominated(care, val)]
             if not (cfg.credit_deciders and late):  # w is among them: no more relevant rule's claim holds its action
                 loss = self.r[deciders] if cfg.credit_vetoes or guard_early else self.q[deciders]
@@ -553,7 +551,7 @@ class PartialRuleLearner:
         if erred and cfg.tau:
             self._generate(agree, q_old, c_old, target)
         if fading:
-            self._fade(competing, agree)
+            self._fade(ranked, agree)
 
     def _fade(self, competing: np.ndarray, updated: np.ndarray) -> None:
         """Count a visit without an update for the ``competing`` rules not among the ``updated``
