@@ -148,15 +148,17 @@ def loop_world(policy, steps: int, reset=None) -> float:
     return total
 
 
-def test_the_guarded_greedy_policy_leaves_a_loop_the_plain_one_stays_in():
+@pytest.mark.parametrize("keep_no_ops, total, loops", [(False, 65.0, 7), (True, 95.0, 1)])
+def test_the_guarded_greedy_policy_leaves_a_loop_the_plain_one_stays_in(keep_no_ops, total, loops):
     """Values that overrate a command that changes nothing: plain greedy repeats it for ever. The
-    guard takes the next best after one wasted step; back in A after the rewarded B, the values
-    (learning is off) waste one step again: 0, then (5, 5, 0) per cycle."""
+    guard takes the next best after one wasted step. Without keep_no_ops, back in A after the rewarded
+    B, the values (learning is off) waste one step again: 0, then (5, 5, 0) per cycle, a loop closed
+    at steps 1, 4, ..., 19; with it (the default) the no-op stays barred: one wasted step in all."""
     values = {A.tobytes(): [10.0, 9.0, 1.0], B.tobytes(): [2.0, 8.0, 1.0]}
     assert loop_world(GreedyPolicy(trained_q(values), loop_guard=False), 20) == 0.0
-    guarded = GreedyPolicy(trained_q(values))
-    assert loop_world(guarded, 20) == 65.0
-    assert guarded.guard.loops == 7  # steps 1, 4, ..., 19
+    guarded = GreedyPolicy(trained_q(values), keep_no_ops=keep_no_ops)
+    assert loop_world(guarded, 20) == total
+    assert guarded.guard.loops == loops
 
 
 @pytest.mark.parametrize("make", [

@@ -24,7 +24,7 @@ from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
 def test_the_pool_grows_with_the_features_beyond_those_mu_is_sized_for(mu, mu_features, n_features, slots) -> None:
     learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(mu=mu, mu_features=mu_features))
     assert learner.capacity == slots and learner.q.shape == learner.view.shape[:1] == (slots,)
-    assert learner.values_stored == 10 * slots
+    assert learner.values_stored == 11 * slots  # ten values per rule, and idle (the default forget)
 
 
 def test_a_pool_too_small_for_one_situation_names_its_size() -> None:

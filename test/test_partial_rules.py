@@ -291,7 +291,7 @@ def test_credit_counts_the_winner_of_an_avoided_action_as_a_use(credit: str, bad
         assert learner.last_win[bad] == t0 + 4 and learner.wins[bad] > wins
     else:
         assert learner.last_win[bad] == t0 + 3 and learner.wins[bad] == wins
-    assert learner.values_stored == (11 if credit == "vetoes" else 10) * config.mu
+    assert learner.values_stored == (12 if credit == "vetoes" else 11) * config.mu  # r, and idle (forget)
 
 
 def test_same_seed_same_run() -> None:
@@ -396,7 +396,7 @@ def test_guard_early_credits_the_rules_of_vetoed_commands_during_the_turnover_ph
     learner.learn(here, 0, 60.0, there)  # step 4: descending is executed, the bad rule decides "step"
     assert learner.winner(here, 1) == bad
     assert learner.last_win[bad] == (4 if guard_early and bad_reward < 0 else 3)
-    assert learner.values_stored == (11 if guard_early else 10) * config.mu
+    assert learner.values_stored == (12 if guard_early else 11) * config.mu  # r, and idle (forget)
 
 
 @pytest.mark.parametrize("forget, credit_after, lost", [(10, 100, 2), (10, 34, 1), (0, 100, 0)])

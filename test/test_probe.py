@@ -38,10 +38,10 @@ def test_a_probe_runs_the_tuning_seeds_and_summarises_them(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("seed 100: final") and lines[1].startswith("seed 101: final")
     assert lines[2].startswith("pr tau=0, 300 steps, tuning seeds 100-101: final ")
-    run = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig(), False))
+    run = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig(), True))
     assert lines[0] == (f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}  "
                         f"(without the loop guard {run.plain_greedy:6.2f})")
-    again = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig(), False))
+    again = probe_seed(("pr", {"tau": 0}, 100, 300, TaskConfig(), True))
     assert again == run and np.array_equal(again.curve, run.curve)  # the same seed, the same numbers
     assert run.curve.shape == (3,) and lines[3] == "the mean curve's 1000-step moving average reaches 22.5 never"
     assert main(["probe", "--set", "tau=two"]) == 2
@@ -51,19 +51,19 @@ def test_a_probe_runs_the_task_with_irrelevant_features(capsys):
     assert main(["probe", "--seeds", "1", "--steps", "300", "--jobs", "1", "--k", "3", "--rate", "0.2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].startswith("pr defaults, K = 3 at rate 0.2, 300 steps, tuning seeds 100-100: final ")
-    run = probe_seed(("pr", {}, 100, 300, TaskConfig(n_irrelevant=3, irrelevant_rate=0.2), False))
+    run = probe_seed(("pr", {}, 100, 300, TaskConfig(n_irrelevant=3, irrelevant_rate=0.2), True))
     assert lines[0] == (f"seed 100: final {run.final:6.2f}  tripod no   greedy {run.greedy:6.2f}  "
                         f"(without the loop guard {run.plain_greedy:6.2f})")
-    assert run != probe_seed(("pr", {}, 100, 300, TaskConfig(), False))  # the features reached the run
+    assert run != probe_seed(("pr", {}, 100, 300, TaskConfig(), True))  # the features reached the run
     with pytest.raises(SystemExit) as exit_:
         main(["probe", "--rate", "1.5"])
     assert exit_.value.code == 2 and "expected a probability in [0, 1], got '1.5'" in capsys.readouterr().err
 
 
-def test_a_probe_can_measure_the_greedy_policy_with_the_guard_keeping_no_op_bars(capsys):
-    assert main(["probe", "--seeds", "1", "--steps", "300", "--jobs", "1", "--keep-no-ops"]) == 0
+def test_a_probe_can_measure_the_greedy_policy_with_the_guard_lifting_no_op_bars(capsys):
+    assert main(["probe", "--seeds", "1", "--steps", "300", "--jobs", "1", "--no-keep-no-ops"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1].startswith("pr defaults, the guard keeping no-op bars, 300 steps, tuning seeds 100-100: final ")
-    run = probe_seed(("pr", {}, 100, 300, TaskConfig(), True))
+    assert lines[1].startswith("pr defaults, the guard lifting no-op bars, 300 steps, tuning seeds 100-100: final ")
+    run = probe_seed(("pr", {}, 100, 300, TaskConfig(), False))
     assert f"greedy {run.greedy:6.2f}" in lines[0]
-    assert run.plain_greedy == probe_seed(("pr", {}, 100, 300, TaskConfig(), False)).plain_greedy
+    assert run.plain_greedy == probe_seed(("pr", {}, 100, 300, TaskConfig(), True)).plain_greedy

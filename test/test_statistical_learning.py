@@ -6,16 +6,17 @@ PV 14.30 (6.65, 9.47, 20.78, 20.29), Q-learning 1.76; random commands about
 part end far below the bound: no view generation -3.70, beta 0.5 -8.42,
 eta 1 -12.22, gamma 0 (no bootstrapping) 3.09. The greedy policy after
 training (learning off, 2,000 fresh steps, compare.evaluate) with the loop
-guard (docs/algorithm.md, "The deployable policy"): PV 20.24 (12.17, 19.32,
+guard (docs/algorithm.md, "The deployable policy"): PV 20.32 (12.50, 19.32,
 24.80, 24.67); without it 9.62 (6.70, 1.97, 17.38, 12.44); all-descend scores
 0.02, random -41.2, the worst command -50.
 
-The partial-rule learner `pr` turns its rules over fast and has collapses before it settles
-(issue 13, docs/algorithm.md), so it runs 25,000 steps (PR_STEPS; its discount 0.95 learns later than
-0.9 did), same seeds, average over the last 2,000: 21.11 (22.01, 17.22, 22.98, 22.21); broken: beta
-0.5 -20.64, eta 1 -3.15, no generation (tau 0) 6.92, no bootstrapping (gamma 0) -2.26. Its greedy
-policy scores 24.77 with the loop guard (24.77, 24.80, 24.71, 24.80), 14.31 without (14.94, 17.40,
-14.91, 9.97).
+The partial-rule learner `pr` turns its rules over fast until its turnover phase ends
+(credit_after, 35,000 steps; with the default forget it keeps searching until then, issue 13,
+docs/algorithm.md), so it runs 40,000 steps (PR_STEPS), same seeds, average over the last 2,000:
+24.19 (24.34, 24.19, 24.31, 23.90); broken: beta 0.5 11.58, eta 1 -15.72, no generation (tau 0)
+7.52, no bootstrapping (gamma 0) 7.11 (each the mean of the four seeds; the best seed of any broken
+variant 18.08). Its greedy policy scores 24.74 with the loop guard (24.78, 24.70, 24.73, 24.76),
+14.30 without (22.38, 14.92, 17.38, 2.51).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from pv_gait.core.task import TaskConfig
 
 SEEDS = range(4)
 STEPS = 8000
-PR_STEPS = 25000
+PR_STEPS = 40000
 
 
 @pytest.fixture(scope="module")
@@ -62,9 +63,9 @@ def test_the_greedy_policy_after_training_walks(trained):
     """Learning off, the learned greedy policy keeps walking: above doing nothing, far above random,
     and the loop guard lifts it well above the plain argmax that sticks in repeat loops."""
     scores, plain = _greedy_scores(trained, "pv")
-    assert np.mean(scores) > 14.0  # measured 20.24; plain argmax 9.62, all-descend 0.02, random -41.2
-    assert min(scores) > 6.0  # every seed's policy walks (the weakest measured 12.17)
-    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.62
+    assert np.mean(scores) > 14.0  # measured 20.32; plain argmax 9.62, all-descend 0.02, random -41.2
+    assert min(scores) > 6.0  # every seed's policy walks (the weakest measured 12.50)
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.70
 
 
 def _greedy_scores(trained, algorithm: str) -> tuple[list[float], list[float]]:
@@ -80,10 +81,10 @@ def test_pr_learns_above_its_broken_variants_and_its_guarded_greedy_policy_walks
         # Under `make mutate` (mutmut sets this): 2-3 minutes for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
-    assert final_average("pr") > 14.0  # measured 21.11; tau 0 ends at 6.92, gamma 0 at -2.26, beta 0.5 at -20.64
+    assert final_average("pr") > 18.0  # measured 24.19; beta 0.5 ends at 11.58, tau 0 at 7.52, gamma 0 at 7.11
     scores, plain = _greedy_scores(trained, "pr")
-    assert np.mean(scores) > 18.0  # measured 24.77; all-descend 0.02, random -41.2, the worst command -50
-    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.46 (plain 14.31)
+    assert np.mean(scores) > 18.0  # measured 24.74; all-descend 0.02, random -41.2, the worst command -50
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.44 (plain 14.30)
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):

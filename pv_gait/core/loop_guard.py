@@ -33,7 +33,7 @@ class LoopGuard:
     """The commands a deterministic policy must not take now, from what it did and gained since."""
 
     def __init__(self, n_actions: int, memory: int = 256, watched: "int | None" = None,
-                 keep_no_ops: bool = False) -> None:
+                 keep_no_ops: bool = True) -> None:
         """``n_actions``: the policy's commands (a situation where all are barred starts over);
         ``memory``: situations remembered (the most recent ones); a loop through more of them goes
         unnoticed, which bounds the guard's memory on a robot that runs for days; ``watched``: the
@@ -41,7 +41,8 @@ class LoopGuard:
         the pose), None for all of them. Sensors that change at every step whatever the robot does
         make every observation new, and a guard keyed on them never sees a loop. ``keep_no_ops``: a
         command that left the robot where it was without a reward (a no-op or a veto) stays barred
-        there until the episode ends; a rewarded step lifts only the other bars (off: it lifts all)."""
+        there until the episode ends; a rewarded step lifts only the other bars (off: it lifts all; on by
+        default since session 24, docs/algorithm.md, "The deployable policy")."""
         checked = {"n_actions": n_actions, "memory": memory} | ({} if watched is None else {"watched": watched})
         for name, value in checked.items():
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:

@@ -76,7 +76,7 @@ class Outcome:
 
 
 def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskConfig, seed: int,
-             steps: int = EVAL_STEPS, loop_guard: bool = True, keep_no_ops: bool = False) -> float:
+             steps: int = EVAL_STEPS, loop_guard: bool = True, keep_no_ops: bool = True) -> float:
     """Average reward of ``policy(obs, exclude) -> action`` (the best action not in ``exclude``) over
     ``steps`` steps of ``task``, without learning; with ``loop_guard`` (the deployable policy) a
     :class:`~pv_gait.core.loop_guard.LoopGuard` names the actions to exclude, else none are. The guard
@@ -102,7 +102,7 @@ def evaluate(policy: Callable[[np.ndarray, Collection[int]], int], task: TaskCon
 
 
 def evaluate_learner(learner: Any, task: TaskConfig, seed: int, loop_guard: bool = True,
-                     keep_no_ops: bool = False) -> float:
+                     keep_no_ops: bool = True) -> float:
     """:func:`evaluate` of ``learner``'s greedy policy (learning off, no exploration)."""
     return evaluate(lambda obs, exclude: learner.greedy(obs.view(bool), exclude), task, seed, loop_guard=loop_guard,
                     keep_no_ops=keep_no_ops)

@@ -89,7 +89,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     finals, greedies = np.array([r.final for r in runs]), np.array([r.greedy for r in runs])
     plain = np.array([r.plain_greedy for r in runs])
     described = ((" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")
-                 + (", the guard keeping no-op bars" if args.keep_no_ops else ""))
+                 + ("" if args.keep_no_ops else ", the guard lifting no-op bars"))
     print(f"{args.algorithm} {described}, {args.steps} steps, tuning seeds {seeds.start}-{seeds.stop - 1}: "
           f"final {finals.mean():.2f} +- {finals.std():.2f}, tripod {sum(r.tripod for r in runs)}/{len(runs)}, "
           f"greedy {greedies.mean():.2f} +- {greedies.std():.2f} (without the loop guard {plain.mean():.2f} +- "
@@ -117,6 +117,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--rate", type=unit_interval, default=0.5,
                    help="probability that an irrelevant feature is active (default 0.5)")
     p.add_argument("--jobs", type=positive_int, default=2, help="parallel runs (default 2)")
-    p.add_argument("--keep-no-ops", action="store_true",
-                   help="the greedy policy's loop guard keeps a command that changed nothing barred (LoopGuard)")
+    p.add_argument("--keep-no-ops", action=argparse.BooleanOptionalAction, default=True,
+                   help="the greedy policy's loop guard keeps a command that changed nothing barred (LoopGuard; "
+                        "default on, --no-keep-no-ops for the guard before session 24)")
     p.set_defaults(func=cmd_probe)

@@ -85,17 +85,19 @@ class GreedyPolicy:
     With ``loop_guard`` (the default) a :class:`~pv_gait.core.loop_guard.LoopGuard` keeps the policy
     from repeating a command in a loop that gains nothing; ``learn`` then only tells the guard what
     the command brought; ``watched`` is its :class:`~pv_gait.core.loop_guard.LoopGuard` argument (the
-    leading features that make a situation). ``loop_guard=False`` is the plain greedy policy (its ablation).
+    leading features that make a situation) and ``keep_no_ops`` its option of that name.
+    ``loop_guard=False`` is the plain greedy policy (its ablation).
     """
 
-    def __init__(self, learner: Learner, loop_guard: bool = True, watched: "int | None" = None) -> None:
+    def __init__(self, learner: Learner, loop_guard: bool = True, watched: "int | None" = None,
+                 keep_no_ops: bool = True) -> None:
         if not hasattr(learner, "greedy"):
             raise TypeError(f"{type(learner).__name__} has no greedy action")
         from pv_gait.core.loop_guard import LoopGuard
 
         self.learner = learner
         self.n_features, self.n_actions = learner.n_features, learner.n_actions
-        self.guard = LoopGuard(learner.n_actions, watched=watched) if loop_guard else None
+        self.guard = LoopGuard(learner.n_actions, watched=watched, keep_no_ops=keep_no_ops) if loop_guard else None
 
     @property
     def values_stored(self) -> int:

@@ -151,14 +151,15 @@ class PRConfig:
     ``new_rule_credit``, which otherwise evicts them first; off: with it, K = 6 keeps its first gait
     (tuning seeds: 20.31, 10 tripod seeds of 20; docs/algorithm.md, "Fading the rules that lock a
     command out")."""
-    forget: int = 0
+    forget: int = 100
     """During the turnover phase (the first ``credit_after`` steps), a rule that competes this many
     times without being updated (its command not executed where it is active) loses one unit of its
     confidence index (0: never): a confident estimate made early, of a command no longer tried,
     fades instead of locking the command out, while the rules of situations seldom met keep theirs.
-    0 by default: 100 walks a tripod in every tuning seed at each irrelevant-feature arm (K = 100:
-    22.82 against 17.86) but loses one seed's greedy policy at K = 0 and a quarter of the speed while
-    the learner searches (docs/algorithm.md, "Fading the rules that lock a command out")."""
+    Default 100 (session 24): it walks a tripod in every tuning seed at each irrelevant-feature arm
+    (K = 100: 22.82 against 17.86 with 0) at a quarter of the speed while the learner searches; the
+    one K = 0 seed whose greedy policy it lost cycles on a no-op, which the loop guard's
+    ``keep_no_ops`` bars (docs/algorithm.md, "Fading the rules that lock a command out")."""
     explore_from: float = 1.0
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
