@@ -167,7 +167,7 @@ def test_with_learning_off_the_learner_does_not_repeat_a_command_that_changed_no
 
     f0 = FeatureDetector(np.random.default_rng(0)).detect(np.zeros(6, bool), np.full(6, -10.0))
     q = make_learner("qlearning", 0, np.random.default_rng(0))
-    q._row(f0)[[5, 9]] = 10.0, 8.0
+    q._row(f0)[[5, 9, 3]] = 10.0, 8.0, 6.0
     ckpt = save_checkpoint(q, tmp_path / "q.npz", {"learned": 7, "step": 0})
     commands = ros.record(contract.LEG_COMMANDS)
     node = ros.add(LearnerNode, parameter_overrides=params(algorithm="qlearning", checkpoint=str(ckpt), resume=True,
@@ -175,9 +175,10 @@ def test_with_learning_off_the_learner_does_not_repeat_a_command_that_changed_no
     for step, distance in enumerate([0.0, 0.0, 0.025, 0.025]):  # the robot stands, stands, advances, stands
         feed_step(ros, step, f0, distance, start=step == 0)
         ros.spin_until(lambda: len(commands) > step, what=f"command {step}")
-    # 5, the best; the same situation with nothing gained: the next best, 9; after the advance the
-    # best again; standing still after it: 9 again.
-    assert [contract.parse_command(m)[1] for m in commands] == [5, 9, 5, 9]
+    # 5, the best; the same situation with nothing gained: the next best, 9; after the advance 5 stays
+    # barred, for it left the robot where it was (keep_no_ops): 9 again; standing still after it: 9 is
+    # barred too, and the next best is 3.
+    assert [contract.parse_command(m)[1] for m in commands] == [5, 9, 9, 3]
     assert node.learned == 7 and node._deployed.guard.loops == 2
     assert node.learner._row(f0).tolist() == q._row(f0).tolist()  # nothing learned
 
