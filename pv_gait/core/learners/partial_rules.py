@@ -157,9 +157,10 @@ class PRConfig:
     confidence index (0: never): a confident estimate made early, of a command no longer tried,
     fades instead of locking the command out, while the rules of situations seldom met keep theirs.
     Default 100 (session 24): it walks a tripod in every tuning seed at each irrelevant-feature arm
-    (K = 100: 22.82 against 17.86 with 0) at a quarter of the speed while the learner searches; the
-    one K = 0 seed whose greedy policy it lost cycles on a no-op, which the loop guard's
-    ``keep_no_ops`` bars (docs/algorithm.md, "Fading the rules that lock a command out")."""
+    (K = 100: 22.82 against 17.86 with 0) at 0.73 of the speed while the learner searches (a paired
+    timing; it generates more rules then); the one K = 0 seed whose greedy policy it lost cycles on
+    a no-op, which the loop guard's ``keep_no_ops`` bars (docs/algorithm.md, "Fading the rules that
+    lock a command out")."""
     explore_from: float = 1.0
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
