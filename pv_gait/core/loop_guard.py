@@ -49,7 +49,7 @@ class LoopGuard:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
         self.n_actions, self.memory, self.watched, self.keep_no_ops = n_actions, memory, watched, keep_no_ops
         self._visited: OrderedDict[bytes, int] = OrderedDict()  # situation -> step of its last visit
-        self._barred: dict[bytes, set[int]] = {}  # situation -> commands barred there until progress
+        self._barred: dict[bytes, set[int]] = {}  # situation -> commands barred there (the no-ops among them)
         self._no_ops: dict[bytes, set[int]] = {}  # situation -> commands that changed nothing there (keep_no_ops)
         self._previous: "tuple[bytes, int] | None" = None  # the last (situation, command) taken
         self._steps = 0
@@ -69,11 +69,11 @@ class LoopGuard:
             barred.add(command)
             if self.keep_no_ops and situation == key:  # it stayed where it was: it will again
                 self._no_ops.setdefault(key, set()).add(command)
-            if len(barred | self._no_ops.get(situation, set())) == self.n_actions:  # all tried: start over
+            if len(barred) == self.n_actions:  # every command was tried there: start over
                 barred.clear()
                 self._no_ops.pop(situation, None)
             self.loops += 1
-        return tuple(sorted(self._barred.get(key, set()) | self._no_ops.get(key, set())))
+        return tuple(sorted(self._barred.get(key, ())))
 
     def _key(self, features: np.ndarray) -> bytes:
         """The situation ``features`` make: the watched ones."""
@@ -96,9 +96,9 @@ class LoopGuard:
             self._barred.pop(forgotten, None)
             self._no_ops.pop(forgotten, None)
         self._previous = (key, int(action))
-        if reward > 0.0:
+        if reward > 0.0:  # progress lifts every bar but the no-ops'
             self._progress = self._steps
-            self._barred.clear()
+            self._barred = {situation: set(commands) for situation, commands in self._no_ops.items()}
         self._steps += 1
 
     def reset(self) -> None:
