@@ -123,10 +123,12 @@ class PRConfig:
     the one-feature rules otherwise fill every slot that comes free, and the pool turns over before
     a rule grows confident. 12 is the number of features active in every situation of the hexapod
     without irrelevant ones (two per leg), so K = 0 is unchanged."""
-    credit_after: int = 35000
+    credit_after: int = 30000
     """Steps after which the credit modes above apply; until then only the executed action's winner
-    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it; 35,000
-    on the tuning seeds against 20,000, 30,000, 40,000 and 45,000 with gamma 0.95)."""
+    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it). With
+    ``forget`` 30,000 on the tuning seeds: the 22.5 crossing 5,000 steps earlier than 35,000 on every
+    arm at the same final averages; 25,000 ends lower (docs/algorithm.md, "Keeping the rules that
+    decide")."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
