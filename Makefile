@@ -13,12 +13,12 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $(STAMP)
 
-# The real node graph: three node processes on a local ROS domain, 40,000 steps, the default seed 0.
+# The real node graph: three node processes on a local ROS domain, 35,000 steps, the default seed 0.
 # The learner is the one that walks a tripod in the most tuning seeds at this length (pr 16/16,
-# pv 5/16: pv-gait probe --seeds 16 --steps 40000 [--algorithm pv]); at 20,000 steps pr is still in
-# its turnover phase (0/16) and does not walk yet.
+# pv 5/16: pv-gait probe --seeds 16 --steps 35000 [--algorithm pv]); pr searches until its turnover
+# phase ends at 30,000 steps and does not walk before.
 demo: $(STAMP)
-	$(BIN)/pv-gait bringup --steps 40000 --algorithm pr
+	$(BIN)/pv-gait bringup --steps 35000 --algorithm pr
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q --durations=15 test
