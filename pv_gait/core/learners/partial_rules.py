@@ -126,9 +126,9 @@ class PRConfig:
     credit_after: int = 30000
     """Steps after which the credit modes above apply; until then only the executed action's winner
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it). With
-    ``forget`` 30,000 on the tuning seeds: the 22.5 crossing 5,000 steps earlier than 35,000 on every
-    arm at the same final averages; 25,000 ends lower (docs/algorithm.md, "Keeping the rules that
-    decide")."""
+    ``forget``, 30,000 on the tuning seeds brings the 22.5 crossing 5,000 steps earlier than 35,000
+    on every arm, the final averages within 0.1; 25,000 ends lower (docs/algorithm.md, "The
+    decision (session 25)"; the schedule itself: "Keeping the rules that decide")."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
