@@ -444,6 +444,25 @@ def test_support_on_hits_keeps_a_missed_situation_out_of_the_support(on_hits: bo
     assert learner.support[rule].tolist() == ([True, True, False] if on_hits else [True, False, False])
 
 
+@pytest.mark.parametrize("pessimistic", [False, True])
+def test_pessimistic_views_let_a_rule_predicting_a_loss_compete_beyond_its_support(pessimistic: bool) -> None:
+    """Rules of feature 0 learned where features 0 and 1 are both on (their supports hold both):
+    where feature 1 is off, only with pessimistic_views does the one predicting a loss (command 1,
+    -50) compete there; the one predicting a gain (command 0, +10) competes there in neither case."""
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, pessimistic_views=pessimistic))
+    both, alone, nowhere = np.array([True, True, False]), np.array([True, False, False]), np.array([False, False, True])
+    for _ in range(20):
+        learner.learn(both, 1, -50.0, nowhere)
+        learner.learn(both, 0, 10.0, nowhere)
+    loss, gain = (learner._keys[learner._key(alone, 1, command)] for command in (1, 0))
+    assert learner.q[loss] < 0.0 < learner.q[gain]
+    assert learner.support[loss].tolist() == learner.support[gain].tolist() == [True, True, False]
+    competing = learner.competing(alone).tolist()
+    assert (loss in competing) == pessimistic
+    assert gain not in competing
+    assert {loss, gain} <= set(learner.competing(both).tolist())
+
+
 @pytest.mark.parametrize(("correctors", "after", "delta", "credited"),
                          [(False, 0, 1.0, False), (True, 0, 1.0, True),
                           (True, 100, 1.0, False), (True, 0, 50.0, False)])
