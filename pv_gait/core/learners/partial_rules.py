@@ -490,8 +490,10 @@ class PartialRuleLearner:
         return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
-        """The action whose winner predicts the highest q (no draw), among those not in ``exclude``:
-        the deployable policy."""
+        """The action whose winner predicts the highest q (no exploration draw), among those not in
+        ``exclude``: the deployable policy. The orders of the legs no rule fixes are still drawn from
+        the learner's generator, as in :meth:`act`, so a call between ``act`` and ``learn`` changes
+        the rest of a training run."""
         ranked, claims = self._situation(check_features(features, self.n_features))
         return self._best(ranked, self.q[ranked], claims, exclude)[0]
 
