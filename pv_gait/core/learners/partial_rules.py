@@ -89,15 +89,13 @@ class PRConfig:
     """A rule competes for actions only in situations holding every feature that was present at all
     of its updates (its *support*): it never vouches for a kind of situation it was not tested in."""
     pessimistic_views: bool = False
-    """With ``tested_situations``, a rule whose q < 0 (it predicts a loss) competes
-    wherever its view is active, not only where its support holds. A command the learner has
-    learned to avoid is rarely executed again, so its rule's support keeps features that were merely
-    on at its few updates; irrelevant features that are on most of the time then hide the veto in
-    every situation where one of them is off. Generalising a loss wrongly costs an untried command,
-    a gain wrongly a loop, hence the asymmetry. Measured at K = 6, rate 0.9 on the tuning seeds: no
-    gain (22.86 against 23.07): a vetoed command's target is -50 + gamma V(s), positive where the
-    robot can walk, and the rules that know it lose on relevance, not on support (docs/algorithm.md,
-    "Still to do", the rate 0.9 bullet)."""
+    """With ``tested_situations``, a rule whose q < 0 (it predicts a loss) competes wherever its
+    view is active, not only where its support holds: generalising a loss wrongly costs an untried
+    command, a gain wrongly a loop. Tried against the vetoes at K = 6, rate 0.9, on the reading that
+    a vetoed command's rules keep supports holding the mostly-on irrelevant features; that reading
+    was wrong. A vetoed command's target is -50 + gamma V(s), positive where the robot can walk, and
+    the rules that know it compete but lose on relevance; measured on the tuning seeds: 22.86
+    against 23.07 (docs/algorithm.md, "Still to do", the rate 0.9 bullet)."""
     support_on_hits: bool = False
     """The support narrows only with the situations where the update's target fell inside the rule's
     interval: a rule that mispredicts in a kind of situation does not come to compete there."""
