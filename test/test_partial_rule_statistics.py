@@ -36,7 +36,7 @@ def test_a_target_on_the_edge_counts_as_inside() -> None:
     ],
 )
 def test_the_confidence_index_steps_by_one_inside_and_outside_twice_the_error(target: float, inside: bool) -> None:
-    learner, slot = learner_with_rule()
+    learner, slot = learner_with_rule(squared_error=False)  # e the mean |error| (RMS: the last test)
     learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, 9.0
     c = learner._c_table[9]
     q, e = c * 10.0 + (1.0 - c) * target, c * 5.0 + (1.0 - c) * abs(10.0 - target)
@@ -82,7 +82,7 @@ def test_sizes_out_of_range_are_refused_in_words(n_features: int, n_legs: int) -
     ],
 )
 def test_proportional_confidence_falls_by_the_whole_intervals_the_target_misses(target: float, drop: int) -> None:
-    learner, slot = learner_with_rule(proportional=True)
+    learner, slot = learner_with_rule(proportional=True, squared_error=False)
     learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, 9.0
     c = learner._c_table[9]
     q, e = c * 10.0 + (1.0 - c) * target, c * 5.0 + (1.0 - c) * abs(10.0 - target)
@@ -94,10 +94,27 @@ def test_proportional_confidence_falls_by_the_whole_intervals_the_target_misses(
 def test_alpha_floors_the_learning_rate_of_a_confident_rule() -> None:
     """At c = 0.99 the seed paper's rate 1 - c moves q by 1% of the error; alpha = 0.25 by a quarter."""
     for alpha, moved in ((0.0, 0.01), (0.25, 0.25)):
-        learner, slot = learner_with_rule(alpha=alpha)
+        learner, slot = learner_with_rule(alpha=alpha, squared_error=False)
         learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, learner.config.eta
         learner.learn(SEEN, 1, 110.0, NOTHING_KNOWN)
         assert learner.q[slot] == pytest.approx(10.0 + moved * 100.0)
         assert learner.e[slot] == pytest.approx((1.0 - moved) * 5.0 + moved * 100.0)
     with pytest.raises(ValueError, match="alpha must be in"):
         PRConfig(alpha=1.5)
+
+
+
+@pytest.mark.parametrize("squared_error, e_after", [(False, 2.0 + 3.65 * 0.95 ** 20), (True, (4.0 + 281.05 * 0.95 ** 20) ** 0.5)])
+def test_squared_error_makes_a_rule_that_errs_rarely_but_far_less_relevant(squared_error: bool, e_after: float) -> None:
+    """A confident rule (rate 1 - c floored at alpha 0.05: 5% of each error) 2 off, then once 75 off
+    (as an over-general rule where it is vetoed), then 2 off twenty times: the mean |error| returns
+    to 3.3, near the common 2; the root mean square keeps the far miss, 10.2. Only then does the rule
+    rank below one that is 4 off every time (e = 4 either way: relevance c / (1 + e))."""
+    learner, slot = learner_with_rule(squared_error=squared_error, alpha=0.05)
+    learner.e[slot], learner.i[slot] = 2.0, learner.config.eta
+    for error in [2.0, 75.0] + [2.0] * 20:
+        learner.q[slot] = 10.0  # the prediction held, so each update's error is the one given
+        learner.learn(SEEN, 1, 10.0 + error, NOTHING_KNOWN)
+    assert learner.i[slot] == learner.config.eta  # one step down at the far miss, back at the next hit
+    assert learner.e[slot] == pytest.approx(e_after)
+    assert (1.0 + learner.e[slot] > 1.0 + 4.0) == squared_error

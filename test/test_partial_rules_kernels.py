@@ -15,8 +15,8 @@ from pv_gait.core.task import TaskConfig
 # them. The cases reach every branch of the kernels: claims of tried and untried legs, partial rules
 # (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
 # They were recorded with the defaults of then: the seed paper's discount 0.9, the paper's guess throughout,
-# no fading.
-THEN = dict(gamma=0.9, late_explore=1.0, forget=0)
+# no fading, the mean |error|.
+THEN = dict(gamma=0.9, late_explore=1.0, forget=0, squared_error=False)
 BEFORE_THE_KERNELS = {
     "defaults": (dict(seed=100, steps=2500, pr_config=PRConfig(**THEN)), -65776.85253085115),
     "6 irrelevant features at rate 0.9": (

@@ -10,7 +10,8 @@ partial views are the rules whose command names every leg.
 Names, explained once (docs/algorithm.md, section "Partial rules"):
 
 - q[w]    estimate of the discounted return of the actions w agrees with.
-- e[w]    running mean of |q[w] - target|: how wrong w's prediction is.
+- e[w]    root of the running mean of (q[w] - target)^2 (``squared_error``; else of |q[w] - target|):
+          how wrong w's prediction is.
 - i[w]    confidence index (evidence): +1 when a target falls inside
           [q - 2e, q + 2e], -1 when outside (with ``proportional``: down by
           how many interval half-widths it misses by).
@@ -102,6 +103,12 @@ class PRConfig:
     proportional: bool = False
     """On a miss, lower the confidence index by floor(|target - q| / 2e), at most eta, instead of by 1
     (the seed paper's future work: confidence moved in proportion to the error)."""
+    squared_error: bool = True
+    """e is the root of the running mean of the squared error (q - target)^2, at the same rate,
+    instead of the running mean of |q - target| (False, the seed paper's): a rule that is nearly
+    always right but errs by far in a few situations (an over-general rule) gets a wider interval
+    and a lower relevance. On since session 26 (tuning seeds: rate 0.9 23.92 against 23.07, K = 100
+    23.84 against 22.91; docs/algorithm.md, "The error as a root mean square")."""
     alpha: float = 0.0
     """Floor of the learning rate 1 - c (the sequel's rate separate from confidence; 0: none)."""
     credit_deciders: bool = True
@@ -601,7 +608,7 @@ class PartialRuleLearner:
         cfg = self.config
         inside = kernels.update(rules, self._c_table, self.q, self.e, self.i, self.r, self.uses, self.seen_step,
                                 self.seen_descend, a, self._all_legs, target, reward, cfg.alpha, cfg.eta,
-                                cfg.proportional, self._tracks_reward)
+                                cfg.proportional, self._tracks_reward, cfg.squared_error)
         self._tested_in(rules[inside] if cfg.support_on_hits else rules, features)  # bumps _version
 
     def _tested_in(self, rules: np.ndarray, features: np.ndarray) -> None:

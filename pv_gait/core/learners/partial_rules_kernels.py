@@ -14,6 +14,8 @@ Compiled functions are cached next to this file (``cache=True``) after their fir
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -241,14 +243,18 @@ def guesses(ranked: np.ndarray, u: np.ndarray, c_table: np.ndarray, i: np.ndarra
 def update(rules: np.ndarray, c_table: np.ndarray, q: np.ndarray, e: np.ndarray, i: np.ndarray, r: np.ndarray,
            uses: np.ndarray, seen_step: np.ndarray, seen_descend: np.ndarray, action: int, all_legs: int,
            target: float, reward: float, alpha: float, eta: int, proportional: bool,
-           credit_vetoes: bool) -> np.ndarray:
+           credit_vetoes: bool, squared_error: bool) -> np.ndarray:
     """The statistics update of ``rules`` in place (see PartialRuleLearner._update); returns the
     mask of the rules whose new interval [q - 2e, q + 2e] holds the target."""
     inside = np.empty(rules.size, dtype=np.bool_)
     for k in range(rules.size):
         s = rules[k]
         keep = min(1.0 - alpha, c_table[np.int64(i[s])])  # 1 - m, exactly c when alpha = 0
-        e[s] = keep * e[s] + (1.0 - keep) * abs(q[s] - target)
+        error = q[s] - target  # the prediction's before this update
+        if squared_error:  # e is the root of the running mean of the squared error
+            e[s] = math.sqrt(keep * e[s] * e[s] + (1.0 - keep) * error * error)
+        else:
+            e[s] = keep * e[s] + (1.0 - keep) * abs(error)
         q[s] = keep * q[s] + (1.0 - keep) * target
         miss = abs(target - q[s])
         inside[k] = miss <= 2.0 * e[s]
