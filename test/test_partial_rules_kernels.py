@@ -1,6 +1,8 @@
 """The compiled hot path of `pr` (partial_rules_kernels): the same runs to the bit as the numpy code
 it replaced, and each kernel against the definition it implements."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -54,7 +56,11 @@ def test_greedy_winner_and_value_with_exclusions_are_the_same_as_before_the_kern
         out.append(learner.greedy(features, exclude))
         out += [learner.winner(features, out[-1]), learner.value(features)]
         obs, *_ = env.step(int(rng.integers(64)))
-    assert float(np.dot(np.arange(len(out)), np.array(out, dtype=float))) == 107430612.79290745
+    # math.fsum, not np.dot: OpenBLAS picks its dot kernel by CPU, and the kernels round differently
+    # (107430612.79290745 on the machine that first pinned it, ...46 on an AVX-512 EPYC, both
+    # with the numpy code of cadd2a4); fsum of the products rounds once, the same everywhere
+    # (measured ...46 with cadd2a4's code and with the kernels).
+    assert math.fsum(k * float(x) for k, x in enumerate(out)) == 107430612.79290746
 
 
 @settings(max_examples=200, deadline=None)
