@@ -103,7 +103,6 @@ def test_alpha_floors_the_learning_rate_of_a_confident_rule() -> None:
         PRConfig(alpha=1.5)
 
 
-
 @pytest.mark.parametrize("squared_error, e_after", [(False, 2.0 + 3.65 * 0.95 ** 20), (True, (4.0 + 281.05 * 0.95 ** 20) ** 0.5)])
 def test_squared_error_makes_a_rule_that_errs_rarely_but_far_less_relevant(squared_error: bool, e_after: float) -> None:
     """A confident rule (rate 1 - c floored at alpha 0.05: 5% of each error) 2 off, then once 75 off
@@ -117,4 +116,4 @@ def test_squared_error_makes_a_rule_that_errs_rarely_but_far_less_relevant(squar
         learner.learn(SEEN, 1, 10.0 + error, NOTHING_KNOWN)
     assert learner.i[slot] == learner.config.eta  # one step down at the far miss, back at the next hit
     assert learner.e[slot] == pytest.approx(e_after)
-    assert (1.0 + learner.e[slot] > 1.0 + 4.0) == squared_error
+    assert (learner.e[slot] > 4.0) == squared_error  # at equal c, c / (1 + e) < c / (1 + 4)

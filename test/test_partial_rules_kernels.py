@@ -14,8 +14,9 @@ from pv_gait.core.runner import make_env, run
 from pv_gait.core.task import TaskConfig
 
 # Reward sums of the numpy implementation (cadd2a4), before the kernels: the kernels must not move
-# them. The cases reach every branch of the kernels: claims of tried and untried legs, partial rules
-# (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
+# them. The cases reach every branch the kernels had then: claims of tried and untried legs, partial
+# rules (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
+# The later squared_error branch has no numpy twin; test_partial_rule_statistics checks it by hand.
 # They were recorded with the defaults of then: the seed paper's discount 0.9, the paper's guess throughout,
 # no fading, the mean |error|.
 THEN = dict(gamma=0.9, late_explore=1.0, forget=0, squared_error=False)
