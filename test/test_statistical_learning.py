@@ -11,12 +11,13 @@ guard (docs/algorithm.md, "The deployable policy"): PV 20.32 (12.50, 19.32,
 0.02, random -41.2, the worst command -50.
 
 The partial-rule learner `pr` turns its rules over fast until its turnover phase ends
-(credit_after, 30,000 steps; with the default forget it keeps searching until then, issue 13,
+(credit_after, 25,000 steps; with the default forget it keeps searching until then, issue 13,
 docs/algorithm.md), so it runs 40,000 steps (PR_STEPS), same seeds, average over the last 2,000:
-24.57 (24.57, 24.56, 24.58, 24.58); broken: beta 0.5 16.13, eta 1 -26.53, no generation (tau 0)
-6.60, no bootstrapping (gamma 0) 6.62 (each the mean of the four seeds; the best seed of any broken
-variant 19.19, of beta 0.5). Its greedy policy scores 24.70 with the loop guard (24.84, 24.76,
-24.76, 24.43), 13.69 without (17.41, 12.46, 12.46, 12.43). (Session 26, with ``squared_error``.)
+24.69 (24.66, 24.76, 24.66, 24.67); broken: beta 0.5 18.06, eta 1 -20.47, no generation (tau 0)
+9.81, no bootstrapping (gamma 0) 5.68 (each the mean of the four seeds; the best seed of any broken
+variant 19.31, of beta 0.5). Its greedy policy scores 24.75 with the loop guard (24.77, 24.75,
+24.81, 24.67), 14.31 without (14.95, 17.40, 14.93, 9.97). (Session 27, the credit from 25,000; at
+35,000 steps beta 0.5's best seed reached 19.51, so the run stays at 40,000.)
 """
 
 from __future__ import annotations
@@ -81,10 +82,10 @@ def test_pr_learns_above_its_broken_variants_and_its_guarded_greedy_policy_walks
         # Under `make mutate` (mutmut sets this): 2-3 minutes for each pr mutant it would run for; pr's
         # unit tests (test_partial_rules) carry pr's mutation score. Everywhere else it runs.
         pytest.skip("pr's statistical test is left out of mutation runs")
-    assert final_average("pr") > 20.0  # measured 24.57; beta 0.5 ends at 16.13, tau 0 at 6.60, gamma 0 at 6.62
+    assert final_average("pr") > 21.0  # measured 24.69; beta 0.5 ends at 18.06, tau 0 at 9.81, gamma 0 at 5.68
     scores, plain = _greedy_scores(trained, "pr")
-    assert np.mean(scores) > 20.0  # measured 24.70; all-descend 0.02, random -41.2, the worst command -50
-    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +11.01 (plain 13.69)
+    assert np.mean(scores) > 21.0  # measured 24.75; all-descend 0.02, random -41.2, the worst command -50
+    assert np.mean(scores) > np.mean(plain) + 4.0  # the guard's gain: measured +10.44 (plain 14.31)
 
 
 def test_random_commands_are_far_below_the_trained_learner(final_average):
