@@ -13,12 +13,12 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $(STAMP)
 
-# The real node graph: three node processes on a local ROS domain, 35,000 steps, the default seed 0.
+# The real node graph: three node processes on a local ROS domain, 30,000 steps, the default seed 0.
 # The learner is the one that walks a tripod in the most tuning seeds at this length (pr 16/16,
-# pv 5/16: pv-gait probe --seeds 16 --steps 35000 [--algorithm pv]); pr searches until its turnover
-# phase ends at 30,000 steps and does not walk before.
+# pv 5/16: pv-gait probe --seeds 16 --steps 30000 [--algorithm pv]); pr searches until its turnover
+# phase ends at 25,000 steps and does not walk before.
 demo: $(STAMP)
-	$(BIN)/pv-gait bringup --steps 35000 --algorithm pr
+	$(BIN)/pv-gait bringup --steps 30000 --algorithm pr
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q --durations=15 test
