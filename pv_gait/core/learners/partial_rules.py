@@ -142,9 +142,9 @@ class PRConfig:
     """Steps after which the credit modes above apply; until then only the executed action's winner
     counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it). With
     ``forget`` and ``squared_error``, 25,000 on the tuning seeds brings the 22.5 crossing 5,000 steps
-    earlier than 30,000 on every arm, each final within 0.1 of it; 20,000 loses a tripod seed at K = 100,
-    15,000 two at rate 0.9 (docs/algorithm.md, "The decision (session 27)"; the schedule itself:
-    "Keeping the rules that decide")."""
+    earlier than 30,000 on every arm, each final within 0.1 of it; 20,000 loses a tripod seed at
+    K = 100, 15,000 one at K = 6 and two at rate 0.9 (docs/algorithm.md, "The decision (session
+    27)"; the schedule itself: "Keeping the rules that decide")."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
