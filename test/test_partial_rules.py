@@ -324,7 +324,9 @@ def test_invalid_configuration_is_refused() -> None:
     ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
     ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
     ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0),
-    ("forget", -1, 0), ("forget", 1.5, 1)])
+    ("forget", -1, 0), ("forget", 1.5, 1), ("retry_check", -1, 0), ("retry_check", 1.5, 0),
+    ("retry_below", math.inf, -1e300), ("retry_below", math.nan, 0.0), ("retry_turnover", 0, 1),
+    ("retry_turnover", 2.5, 1), ("retry_limit", -1, 0), ("retry_limit", 1.5, 0)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})
@@ -508,6 +510,39 @@ def test_a_rule_is_credited_once_per_step_however_many_credits_name_it() -> None
     learner.steps += 1
     learner._credit(np.array([slot]))
     assert learner.wins[slot] == pytest.approx(1.0 + math.exp(-1.0 / learner.config.horizon))
+
+
+def test_a_credit_phase_whose_recent_reward_stays_low_renews_the_turnover_until_one_is_worth_keeping() -> None:
+    """retry_check steps into a credit phase, a recent reward (average over settle_window steps)
+    below retry_below puts the turnover back for retry_turnover steps: no credit, forget fading
+    again, the guesses unshrunk; the next phase is checked the same way, and one that earns enough
+    stays."""
+    here = np.array([True, False])
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
+        tau=0, credit_after=4, retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=2, retry_limit=2))
+    late, recent = [], []
+    for reward in [0.0] * 6 + [4.0] * 5 + [20.0] * 8:
+        learner.learn(here, 1, reward, here, next_action=1)
+        late.append(learner._late())
+        recent.append(learner.recent_reward)
+    # Credit from step 4; checked at step 6 (recent 0 < 5): turnover again for steps 7-9, credit
+    # from 9; checked at 11 (recent 3.875 < 5): turnover for 12-14, credit from 14; at 16 recent
+    # 19.496, so the credit stays.
+    assert late == [s >= 4 and not 6 <= s < 9 and not 11 <= s < 14 for s in range(1, 20)]
+    assert learner.retries == 2 and learner.credit_from == 14
+    assert recent[10] == pytest.approx(3.875) and recent[15] == pytest.approx(19.49609375)
+
+
+@pytest.mark.parametrize("retry_check, retry_limit, retries", [(0, 1, 0), (2, 0, 0), (2, 1, 1), (2, 3, 3)])
+def test_renewals_stop_at_retry_limit_and_never_happen_without_retry_check(retry_check, retry_limit, retries) -> None:
+    """A reward always below retry_below: one renewal per credit phase until retry_limit, then the
+    credit stays (credit phases start at 4, 9, 14, 19 with check 2 and turnover 3)."""
+    here = np.array([True, False])
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
+        tau=0, credit_after=4, retry_check=retry_check, retry_limit=retry_limit, retry_turnover=3))
+    for _ in range(30):
+        learner.learn(here, 1, -50.0, here, next_action=1)
+    assert learner.retries == retries and learner.credit_from == 4 + 5 * retries and learner._late()
 
 
 def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_settle_rate() -> None:

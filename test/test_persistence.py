@@ -276,6 +276,15 @@ DAMAGES = [
     ("pr", _meta(settled_at=0), "settled_at missing or not a step of the run"),
     ("pr", _meta(settled_at=5.0), "settled_at missing or not a step of the run"),
     ("pr", lambda a, m: m.pop("settled_at"), "settled_at missing or not a step of the run"),
+    ("pr", _meta(recent_reward=float("inf")), "recent_reward missing or not finite"),
+    ("pr", lambda a, m: m.pop("recent_reward"), "recent_reward missing or not finite"),
+    ("pr", _meta(retries=-1), "retries missing or negative"),
+    ("pr", _meta(retries=1.0), "retries missing or negative"),
+    ("pr", _meta(retries=1), "more retries than the run's steps allow"),  # retry_check 0: no renewal can happen
+    ("pr", lambda a, m: m.update(retries=2, config={**m["config"], "credit_after": 0, "retry_check": 1}),
+     "more retries than retry_limit"),
+    ("pr", lambda a, m: m.update(retries=1, config={**m["config"], "retry_check": 1, "credit_after": m["steps"]}),
+     "more retries than the run's steps allow"),  # the check would come one step after the checkpoint
     ("qlearning", _drop("values"), "Q table missing"),
     ("qlearning", _reshape("values"), "Q table has the wrong shape"),
     ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),
@@ -318,6 +327,17 @@ def test_the_edges_of_erring_and_settled_at_load(tmp_path, good_checkpoints, err
     _write(tmp_path / "edge.npz", arrays, meta)
     loaded, _ = load_checkpoint(tmp_path / "edge.npz")
     assert (loaded.erring, loaded.settled_at) == (erring, settled_at)
+
+
+def test_a_renewed_turnover_keeps_its_schedule_through_a_checkpoint(tmp_path):
+    """Two renewals (checks at steps 150 and 300, the reward always below retry_below): the loaded
+    learner's next credit phase starts where the saved one's would, at step 400."""
+    config = PRConfig(credit_after=100, retry_check=50, retry_below=1000.0, retry_turnover=100, settle_window=20,
+                      retry_limit=2)
+    learner = run("pr", 4, 320, learner=make_learner("pr", 0, spawn_rngs(4)["learner"], pr_config=config)).learner
+    assert learner.retries == 2 and learner.credit_from == 400 and not learner._late()
+    loaded, _ = load_checkpoint(save_checkpoint(learner, tmp_path / "renewed.npz"))
+    assert (loaded.retries, loaded.recent_reward, loaded.credit_from) == (2, learner.recent_reward, 400)
 
 
 def test_a_settled_pr_learner_keeps_its_switch_through_a_checkpoint(tmp_path):

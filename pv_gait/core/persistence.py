@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import zipfile
 from dataclasses import asdict, fields
@@ -77,7 +78,7 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
         meta.update(kind="pr", config=asdict(learner.config), n_legs=learner.n_legs, steps=learner.steps,
                     q_min=learner.q_min, q_max=learner.q_max, rules_generated=learner.rules_generated,
                     rules_removed=learner.rules_removed, erring=learner.erring, settled_at=learner.settled_at,
-                    rng=_rng_state(learner.rng))
+                    recent_reward=learner.recent_reward, retries=learner.retries, rng=_rng_state(learner.rng))
         arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
         meta.update(kind="handcoded", exploration=learner.exploration,
@@ -197,6 +198,13 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(settled_at is None or (isinstance(settled_at, int) and 0 < settled_at <= learner.steps),
           "settled_at missing or not a step of the run")
     learner.erring, learner.settled_at = float(erring), settled_at
+    recent, retries = meta.get("recent_reward"), meta.get("retries")
+    _need(isinstance(recent, (int, float)) and math.isfinite(recent), "recent_reward missing or not finite")
+    _need(isinstance(retries, int) and retries >= 0, "retries missing or negative")
+    _need(retries <= config.retry_limit, "more retries than retry_limit")
+    learner.recent_reward, learner.retries = float(recent), retries
+    _need(retries == 0 or (config.retry_check > 0 and learner.credit_from - config.retry_turnover <= learner.steps),
+          "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
     return learner
 
 

@@ -61,6 +61,8 @@ class ProbeRun:
     """Mean reward of the final policy with learning off (as `pv-gait compare`: with the loop guard)."""
     plain_greedy: float
     """The same without the loop guard (its ablation)."""
+    retries: int = 0
+    """Renewed turnover phases of a ``pr`` learner (PRConfig.retry_below)."""
     curve: np.ndarray = dataclasses.field(repr=False, compare=False, default_factory=lambda: np.zeros(0))
     """The online rewards binned (arms.bin_rewards), for the mean curve's crossing."""
 
@@ -73,7 +75,8 @@ def probe_seed(job: tuple[str, dict[str, Any], int, int, TaskConfig, bool]) -> P
     curve = bin_rewards(result.rewards)
     return ProbeRun(seed, float(final_means(curve)), final_tripod(result),
                     evaluate_learner(result.learner, task, seed, keep_no_ops=keep_no_ops),
-                    evaluate_learner(result.learner, task, seed, loop_guard=False), curve)
+                    evaluate_learner(result.learner, task, seed, loop_guard=False),
+                    getattr(result.learner, "retries", 0), curve)
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
@@ -85,7 +88,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
         runs = list(pool.map(probe_seed, jobs))
     for r in runs:
         print(f"seed {r.seed}: final {r.final:6.2f}  tripod {'yes' if r.tripod else 'no '}  greedy {r.greedy:6.2f}  "
-              f"(without the loop guard {r.plain_greedy:6.2f})")
+              f"(without the loop guard {r.plain_greedy:6.2f})" + (f"  retries {r.retries}" if r.retries else ""))
     finals, greedies = np.array([r.final for r in runs]), np.array([r.greedy for r in runs])
     plain = np.array([r.plain_greedy for r in runs])
     described = ((" ".join(args.set) or "defaults") + (f", K = {args.k} at rate {args.rate}" if args.k else "")

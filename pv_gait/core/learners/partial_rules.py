@@ -183,6 +183,21 @@ class PRConfig:
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
     credit starts."""
+    retry_check: int = 0
+    """A renewed turnover for a learner that has not found a gait: if, this many steps after a credit
+    phase started, the learner's recent reward (an exponential average over ``settle_window`` steps)
+    is below ``retry_below``, the turnover phase starts again for ``retry_turnover`` steps, then the
+    credit again, with the same check (0: never). Acts on ``credit_after``'s schedule, not on
+    ``settle_rate``'s."""
+    retry_below: float = 20.0
+    """The recent reward below which ``retry_check`` renews the turnover (the tripod's is about 24.5)."""
+    retry_turnover: int = 10000
+    """Length (steps) of a renewed turnover phase."""
+    retry_limit: int = 1
+    """At most this many renewals per run: the search is bounded, so a learner that ramps slowly
+    (K = 100) keeps its gait after them (tuning seeds, K = 100: without a limit one seed renewed
+    three times and spent its final tenth searching; docs/algorithm.md, "A renewed turnover for the
+    seeds that stall (session 28)")."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -201,6 +216,11 @@ class PRConfig:
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
             "settle_rate must be in [0, 1]": 0.0 <= self.settle_rate <= 1.0,
             "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
+            "retry_check must be an integer >= 0": isinstance(self.retry_check, int) and self.retry_check >= 0,
+            "retry_below must be finite": math.isfinite(self.retry_below),
+            "retry_turnover must be an integer >= 1": (isinstance(self.retry_turnover, int)
+                                                       and self.retry_turnover >= 1),
+            "retry_limit must be an integer >= 0": isinstance(self.retry_limit, int) and self.retry_limit >= 0,
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
             "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
             "new_rule_credit must be >= 0": self.new_rule_credit >= 0.0,
@@ -280,9 +300,11 @@ class PartialRuleLearner:
         self.q_min, self.q_max = math.inf, -math.inf  # range of the targets seen
         self.erring = 1.0  # recent fraction of steps whose winner erred by more than delta
         self.settled_at: int | None = None  # step at which erring first fell below settle_rate
+        self.recent_reward = 0.0  # exponential average of the rewards learned from (retry_below)
         self.steps = 0
         self.rules_generated = 0
         self.rules_removed = 0
+        self.retries = 0  # renewed turnover phases (retry_check)
         self._untested_bits = pack_features(np.ones(n_features, dtype=bool))  # a new rule's support, packed
         # (Initialize) the empty rule in slot 0: it never learns and stands for "nothing known"
         # (q = 0, c = 0), the value of an unconfident view in the seed paper.
@@ -552,6 +574,8 @@ class PartialRuleLearner:
         self.erring += (float(erred) - self.erring) / cfg.settle_window
         if self.settled_at is None and self.erring < cfg.settle_rate:
             self.settled_at = self.steps
+        if cfg.retry_check:
+            self._check_retry(float(reward))
         if credit_deciders:
             self._credit(deciders)
         else:  # math.exp, as the reported runs were made
@@ -587,10 +611,29 @@ class PartialRuleLearner:
         kernels.fade(competing, updated, self.idle, self.i, self.config.forget)
         self._version += 1
 
+    def _check_retry(self, reward: float) -> None:
+        """Start the turnover phase again if, ``retry_check`` steps into a credit phase, the recent
+        reward is still below ``retry_below`` (the gait the credit keeps is not one worth keeping)."""
+        cfg = self.config
+        self.recent_reward += (reward - self.recent_reward) / cfg.settle_window
+        if (self.retries < cfg.retry_limit and self.steps == self.credit_from + cfg.retry_check
+                and self.recent_reward < cfg.retry_below):
+            self.retries += 1  # credit_from moves to this step + retry_turnover
+
+    @property
+    def credit_from(self) -> int:
+        """The step at which the current (or the next) credit phase starts: ``credit_after``, moved on
+        by each renewed turnover (a check retry_check steps into a phase, then retry_turnover more)."""
+        cfg = self.config
+        return cfg.credit_after + self.retries * (cfg.retry_check + cfg.retry_turnover)
+
     def _late(self, fraction: float = 1.0) -> bool:
         """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
-        them), or settled (``settle_rate``)."""
-        return self.steps >= fraction * self.config.credit_after or self.settled_at is not None
+        them; a renewed turnover moves the end to ``credit_from``), or settled (``settle_rate``)."""
+        start = fraction * self.config.credit_after
+        if self.retries:
+            start += self.credit_from - self.config.credit_after
+        return self.steps >= start or self.settled_at is not None
 
     def _credit(self, rules: np.ndarray) -> None:
         """Count this step as a use of ``rules``: their decayed usefulness gains 1, once per step
