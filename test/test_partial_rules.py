@@ -533,6 +533,19 @@ def test_a_credit_phase_whose_recent_reward_stays_low_renews_the_turnover_until_
     assert recent[10] == pytest.approx(3.875) and recent[15] == pytest.approx(19.49609375)
 
 
+@pytest.mark.parametrize("rewards, retries", [
+    ([5.0] * 8, 0),  # at the check the recent reward equals retry_below: not below it
+    ([10.0] * 6 + [0.0] * 10, 0),  # above at the check (step 6), below only after it: checked once
+    ([4.0] * 8, 1)])
+def test_the_renewal_is_decided_once_per_credit_phase_strictly_below_retry_below(rewards, retries) -> None:
+    here = np.array([True, False])
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
+        tau=0, credit_after=4, retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=1, retry_limit=5))
+    for reward in rewards:
+        learner.learn(here, 1, reward, here, next_action=1)
+    assert learner.retries == retries
+
+
 @pytest.mark.parametrize("retry_check, retry_limit, retries", [(0, 1, 0), (2, 0, 0), (2, 1, 1), (2, 3, 3)])
 def test_renewals_stop_at_retry_limit_and_never_happen_without_retry_check(retry_check, retry_limit, retries) -> None:
     """A reward always below retry_below: one renewal per credit phase until retry_limit, then the

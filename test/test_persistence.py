@@ -281,6 +281,8 @@ DAMAGES = [
     ("pr", _meta(retries=-1), "retries missing or negative"),
     ("pr", _meta(retries=1.0), "retries missing or negative"),
     ("pr", _meta(retries=1), "more retries than the run's steps allow"),  # retry_check 0: no renewal can happen
+    ("pr", lambda a, m: m.update(retries=1, config={**m["config"], "credit_after": 0}),
+     "more retries than the run's steps allow"),  # early enough, but retry_check 0 never renews
     ("pr", lambda a, m: m.update(retries=2, config={**m["config"], "credit_after": 0, "retry_check": 1}),
      "more retries than retry_limit"),
     ("pr", lambda a, m: m.update(retries=1, config={**m["config"], "retry_check": 1, "credit_after": m["steps"]}),
