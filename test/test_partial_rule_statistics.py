@@ -28,18 +28,33 @@ def test_a_target_on_the_edge_counts_as_inside() -> None:
     assert learner.i[slot] == 1.0 and learner.uses[slot] == 1.0
 
 
+@pytest.mark.parametrize("squared_error", [True, False])
+def test_a_first_update_takes_the_target_whole_and_the_empty_rule_never_learns(squared_error: bool) -> None:
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, squared_error=squared_error))
+    learner.learn(SEEN, 1, 10.0, NOTHING_KNOWN)
+    slot = learner._keys[learner._key(SEEN, 1, 1)]
+    assert (learner.q[slot], learner.e[slot], learner.i[slot]) == (10.0, 10.0, 1.0)  # c = 0: rate 1
+    assert learner.q[0] == 0.0 and learner.uses[0] == 0  # the empty rule never learns
+
+
 @pytest.mark.parametrize(
     "target, inside",
     [
-        (15.0, True),  # 0.96 * 5 = 4.81 off, within 2e = 10.0 (but not within 2 / e)
-        (24.0, False),  # 13.5 off: outside 2e = 10.7 (but within 3e)
+        (15.0, True),  # 0.96 * 5 = 4.81 off, within 2e (10.0 either way; but not within 2 / e)
+        (24.0, False),  # 13.5 off: outside 2e (10.7 as a mean, 11.3 as a root mean square; within 3e)
     ],
 )
-def test_the_confidence_index_steps_by_one_inside_and_outside_twice_the_error(target: float, inside: bool) -> None:
-    learner, slot = learner_with_rule(squared_error=False)  # e the mean |error| (RMS: the last test)
+@pytest.mark.parametrize("squared_error", [True, False])
+def test_the_confidence_index_steps_by_one_inside_and_outside_twice_the_error(
+        target: float, inside: bool, squared_error: bool) -> None:
+    """Algorithm 3 of the seed paper at c = c(9): q and e move at rate 1 - c, e as the root mean square
+    of the errors (the default) or, as in the paper, their mean; the index steps by one."""
+    learner, slot = learner_with_rule(squared_error=squared_error)
     learner.q[slot], learner.e[slot], learner.i[slot] = 10.0, 5.0, 9.0
     c = learner._c_table[9]
-    q, e = c * 10.0 + (1.0 - c) * target, c * 5.0 + (1.0 - c) * abs(10.0 - target)
+    q = c * 10.0 + (1.0 - c) * target
+    e = ((c * 5.0 ** 2 + (1.0 - c) * (10.0 - target) ** 2) ** 0.5 if squared_error
+         else c * 5.0 + (1.0 - c) * abs(10.0 - target))
     assert bool(abs(target - q) <= 2.0 * e) == inside and abs(target - q) > 2.0 / e and abs(target - q) <= 3.0 * e
     learner.learn(SEEN, 1, target, NOTHING_KNOWN)
     assert learner.q[slot] == pytest.approx(q) and learner.e[slot] == pytest.approx(e)

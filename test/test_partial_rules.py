@@ -106,24 +106,6 @@ def test_act_returns_an_action_its_winner_claims(learner: PartialRuleLearner) ->
         assert (action ^ int(val[0])) & int(care[0]) == 0
 
 
-@pytest.mark.parametrize("squared_error", [True, False])
-def test_statistics_follow_the_seed_papers_update(squared_error: bool) -> None:
-    """Algorithm 3 of the seed paper; e the root mean square of the errors (the default) or, as in the
-    paper, their mean."""
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, eta=10, squared_error=squared_error))
-    features = np.array([True, False])
-    learner.learn(features, 1, 10.0, np.array([False, True]))  # next situation: nothing known, value 0
-    slot = learner._keys[learner._key(np.array([True, False]), 1, 1)]
-    assert (learner.q[slot], learner.e[slot], learner.i[slot]) == (10.0, 10.0, 1.0)  # c = 0: rate 1
-    learner.learn(features, 1, 12.0, np.array([False, True]))
-    c = learner._c_table[1]
-    e = (c * 10.0 ** 2 + (1 - c) * 2.0 ** 2) ** 0.5 if squared_error else c * 10.0 + (1 - c) * 2.0
-    q = c * 10.0 + (1 - c) * 12.0
-    assert learner.q[slot] == pytest.approx(q) and learner.e[slot] == pytest.approx(e)
-    assert learner.i[slot] == 2.0  # |12 - q| <= 2e: inside
-    assert learner.q[0] == 0.0 and learner.uses[0] == 0  # the empty rule never learns
-
-
 def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() -> None:
     """target = r + gamma * (the best winner q next, or the recorded next action's winner q); a winner
     within delta of its target generates nothing; each win is counted with decay."""
