@@ -67,3 +67,13 @@ def test_a_probe_can_measure_the_greedy_policy_with_the_guard_lifting_no_op_bars
     run = probe_seed(("pr", {}, 100, 300, TaskConfig(), False))
     assert f"greedy {run.greedy:6.2f}" in lines[0]
     assert run.plain_greedy == probe_seed(("pr", {}, 100, 300, TaskConfig(), True)).plain_greedy
+
+
+def test_a_probe_prints_the_renewed_turnovers_of_each_seed(capsys):
+    """retry_below far above any reward: the one renewal retry_limit allows (check at step 150) is
+    counted and printed; a probe without renewals prints no count (the tests above)."""
+    settings = ["--set", "credit_after=100", "--set", "retry_check=50", "--set", "retry_below=1000"]
+    assert main(["probe", "--seeds", "1", "--steps", "300", "--jobs", "1", *settings]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    run = probe_seed(("pr", {"credit_after": 100, "retry_check": 50, "retry_below": 1000.0}, 100, 300, TaskConfig(), True))
+    assert run.retries == 1 and line.endswith(f"(without the loop guard {run.plain_greedy:6.2f})  retries 1")

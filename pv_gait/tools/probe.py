@@ -62,7 +62,7 @@ class ProbeRun:
     plain_greedy: float
     """The same without the loop guard (its ablation)."""
     retries: int = 0
-    """Renewed turnover phases of a ``pr`` learner (PRConfig.retry_below)."""
+    """Renewed turnover phases of a ``pr`` learner (PRConfig.retry_check)."""
     curve: np.ndarray = dataclasses.field(repr=False, compare=False, default_factory=lambda: np.zeros(0))
     """The online rewards binned (arms.bin_rewards), for the mean curve's crossing."""
 
