@@ -45,6 +45,9 @@ from pv_gait.core.learners.base import check_config, check_action, check_feature
 from pv_gait.core.learners.partial_views import confidence_table
 
 
+_NO_ACTIONS = np.zeros(0, dtype=np.int64)  # the actions _best excludes when told none (read, never written)
+
+
 @dataclass(frozen=True)
 class PRConfig:
     """Parameters of the partial-rule learner (docs/algorithm.md, section "Partial rules", gives the
@@ -319,6 +322,7 @@ class PartialRuleLearner:
         # The one-feature views and their keys, made once: every step looks up one per active feature.
         self._one_hot = np.eye(n_features, dtype=bool)
         self._one_hot_keys = [self._key(v, 0, 0)[0] for v in self._one_hot]
+        self._one_hot_bits = pack_features(self._one_hot)
 
     # -- bookkeeping -------------------------------------------------------
     @property
@@ -360,16 +364,21 @@ class PartialRuleLearner:
             self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None for s in range(self.capacity)]
         self._keys: dict[tuple[int, int, int], int] = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
 
-    def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None) -> int | None:
-        """Put rule (view, command) in a free slot; None if it exists or no slot is free. ``key``:
-        the rule's :meth:`_key`, if the caller has it."""
+    def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None,
+             bits: "np.ndarray | None" = None) -> int | None:
+        """Put rule (view, command) in a free slot; None if it exists or no slot is free. ``key``
+        and ``bits`` (the view packed, as :func:`pack_features`): the rule's :meth:`_key` and packed
+        view, if the caller has them."""
         key = self._key(view, care, val) if key is None else key
         if key in self._keys:
             return None
-        if len(self._keys) == self.capacity and not self._evict():  # every slot holds a rule
-            return None
-        slot = int(np.argmin(self.in_use))  # the first free slot
-        self.view[slot], self._view_bits[slot] = view, kernels.pack(view)
+        if len(self._keys) < self.capacity:
+            slot = int(np.argmin(self.in_use))  # the first free slot
+        else:  # every slot holds a rule: the one evicted is the only free slot
+            slot = self._evict()
+            if slot < 0:
+                return None
+        self.view[slot], self._view_bits[slot] = view, kernels.pack(view) if bits is None else bits
         # Untested: the support holds every feature (no situation has them all) until the first update.
         # The empty rule's is empty: it stands for "nothing known" in every situation.
         self.support[slot] = slot != 0
@@ -385,8 +394,9 @@ class PartialRuleLearner:
         self.rules_generated += 1
         return slot
 
-    def _evict(self) -> bool:
-        """Remove the least useful rule past its protection (never an initial one); False if none can go."""
+    def _evict(self) -> int:
+        """Remove the least useful rule past its protection (never an initial one); its slot, or -1
+        if none can go."""
         # A rule never used has usefulness 0, the least there is: no decay to compute while the decay
         # of a used one cannot underflow to 0 (exp(-700) is a normal double; ages are below steps).
         slot, horizon = -1, self._horizon()
@@ -397,7 +407,7 @@ class PartialRuleLearner:
             slots, age = kernels.evictable(self.in_use, self.created, self.last_win, self.steps, self._n_initial,
                                            self.config.protect)
             if slots.size == 0:
-                return False
+                return -1
             useful = self.wins[slots] * np.exp(-age / horizon)
             slot = int(slots[np.argmin(useful)])
         del self._keys[self._slot_keys[slot]]
@@ -406,7 +416,7 @@ class PartialRuleLearner:
         self.view[slot], self._view_bits[slot] = False, 0
         self._version += 1
         self.rules_removed += 1
-        return True
+        return slot
 
     def _horizon(self) -> float:
         """Today's time constant of the usefulness decay."""
@@ -487,7 +497,7 @@ class PartialRuleLearner:
         tried; the depth-first fallback is bounded by 2^(legs the candidate leaves free).
         """
         default = int(self.rng.integers(self.n_actions))  # orders of the legs no rule fixes
-        avoid = np.array([int(x) for x in exclude], dtype=np.int64)
+        avoid = np.array([int(x) for x in exclude], dtype=np.int64) if len(exclude) else _NO_ACTIONS
         action, k = kernels.best_action(values, claims[0], claims[1], avoid, self._all_legs, default)
         if k >= 0:
             return int(action), int(ranked[k])
@@ -591,7 +601,7 @@ class PartialRuleLearner:
         for f in covered:
             key = (self._one_hot_keys[f], self._all_legs, a)
             if key not in self._keys:
-                self._add(self._one_hot[f], self._all_legs, a, key)
+                self._add(self._one_hot[f], self._all_legs, a, key, self._one_hot_bits[f])
         agree = kernels.agreeing(self._view_bits, self.in_use, features, self.care, self.val, a)  # active ones
         q_old, c_old = self.q[agree].copy(), self.confidence(agree)
         if cfg.credit_correctors and late and erred:
@@ -676,5 +686,8 @@ class PartialRuleLearner:
                 # evicted holds the rule that _add put there: the first free slot is the evicted one.)
                 (v1, c1, o1), (v2, c2, o2) = self._slot_keys[r1], self._slot_keys[r2]
                 key = (v1 | v2, c1 | c2, o1 | o2)
-                if key not in self._keys and self._add(self.view[r1] | self.view[r2], key[1], key[2], key) is not None:
+                if key in self._keys:
+                    continue
+                view, bits = self.view[r1] | self.view[r2], self._view_bits[r1] | self._view_bits[r2]
+                if self._add(view, key[1], key[2], key, bits) is not None:
                     created += 1
