@@ -64,3 +64,26 @@ def test_cover_draws_only_when_more_rules_are_missing_than_it_allows() -> None:
     assert runs[0, 0] == runs[6, 0]
     assert runs[2, 0][1] != runs[0, 0][1]  # a draw was taken
     assert len({runs[2, s][0] for s in range(3)}) > 1 and all(len(runs[2, s][0]) == 2 for s in range(3))
+
+
+def test_the_packed_masks_stay_those_of_the_rules_while_the_pool_turns_over() -> None:
+    """The packed views and supports that situations are tested against are made incrementally (a
+    one-feature view from a table, a joined view as the or of its parents' words, a freed slot
+    reused without a search): after a run that filled the pool, generated and evicted thousands of
+    rules, each row equals the packing of its rule, and the free slots hold no mask."""
+    from pv_gait.core.learners.partial_rules import pack_features
+    from pv_gait.core.runner import run
+    from pv_gait.core.task import TaskConfig
+
+    learner = run("pr", 5, 3000, TaskConfig(n_irrelevant=70)).learner  # 94 features: two words per mask
+    assert learner.rules_removed > 1000 and learner.rules_generated > 1000
+    assert np.array_equal(learner._view_bits, pack_features(learner.view))
+    assert np.array_equal(learner._support_bits[learner.in_use], pack_features(learner.support[learner.in_use]))
+    assert not learner._view_bits[~learner.in_use].any() and len(learner._keys) == learner.n_rules
+
+
+def test_a_rule_added_without_its_packed_view_is_active_only_where_its_features_are() -> None:
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig())
+    slot = learner._add(np.array([True, False, True]), 1, 1)  # packed by _add itself
+    assert slot in learner.active(np.array([True, True, True]))
+    assert slot not in learner.active(np.array([True, True, False]))
