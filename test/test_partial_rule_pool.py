@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig
+from pv_gait.core.learners.partial_rules import PartialRuleLearner, PRConfig, pack_features
+from pv_gait.core.runner import run
+from pv_gait.core.task import TaskConfig
 
 
 @pytest.mark.parametrize(
@@ -71,10 +73,6 @@ def test_the_packed_masks_stay_those_of_the_rules_while_the_pool_turns_over() ->
     one-feature view from a table, a joined view as the or of its parents' words, a freed slot
     reused without a search): after a run that filled the pool, generated and evicted thousands of
     rules, each row equals the packing of its rule, and the free slots hold no mask."""
-    from pv_gait.core.learners.partial_rules import pack_features
-    from pv_gait.core.runner import run
-    from pv_gait.core.task import TaskConfig
-
     learner = run("pr", 5, 3000, TaskConfig(n_irrelevant=70)).learner  # 94 features: two words per mask
     assert learner.rules_removed > 1000 and learner.rules_generated > 1000
     assert np.array_equal(learner._view_bits, pack_features(learner.view))

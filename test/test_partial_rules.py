@@ -494,17 +494,26 @@ def test_a_rule_is_credited_once_per_step_however_many_credits_name_it() -> None
     assert learner.wins[slot] == pytest.approx(1.0 + math.exp(-1.0 / learner.config.horizon))
 
 
+def fed(rewards: list[float], **config: object) -> PartialRuleLearner:
+    """A learner with one situation and one leg (``tau`` 0, the credit from step 4), taught the
+    step command with these rewards in turn."""
+    here = np.array([True, False])
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
+                                 PRConfig(**{"tau": 0, "credit_after": 4, **config}))  # type: ignore[arg-type]
+    for reward in rewards:
+        learner.learn(here, 1, reward, here, next_action=1)
+    return learner
+
+
 def test_a_credit_phase_whose_recent_reward_stays_low_renews_the_turnover_until_one_is_worth_keeping() -> None:
     """retry_check steps into a credit phase, a recent reward (average over settle_window steps)
     below retry_below puts the turnover back for retry_turnover steps: no credit, forget fading
     again, the guesses unshrunk; the next phase is checked the same way, and one that earns enough
     stays."""
-    here = np.array([True, False])
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
-        tau=0, credit_after=4, retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=2, retry_limit=2))
+    learner = fed([], retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=2, retry_limit=2)
     late, recent = [], []
     for reward in [0.0] * 6 + [4.0] * 5 + [20.0] * 8:
-        learner.learn(here, 1, reward, here, next_action=1)
+        learner.learn(np.array([True, False]), 1, reward, np.array([True, False]), next_action=1)
         late.append(learner._late())
         recent.append(learner.recent_reward)
     # Credit from step 4; checked at step 6 (recent 0 < 5): turnover again for steps 7-9, credit
@@ -520,11 +529,7 @@ def test_a_credit_phase_whose_recent_reward_stays_low_renews_the_turnover_until_
     ([10.0] * 6 + [0.0] * 10, 0),  # above at the check (step 6), below only after it: checked once
     ([4.0] * 8, 1)])
 def test_the_renewal_is_decided_once_per_credit_phase_strictly_below_retry_below(rewards, retries) -> None:
-    here = np.array([True, False])
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
-        tau=0, credit_after=4, retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=1, retry_limit=5))
-    for reward in rewards:
-        learner.learn(here, 1, reward, here, next_action=1)
+    learner = fed(rewards, retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=1, retry_limit=5)
     assert learner.retries == retries
 
 
@@ -532,11 +537,7 @@ def test_the_renewal_is_decided_once_per_credit_phase_strictly_below_retry_below
 def test_renewals_stop_at_retry_limit_and_never_happen_without_retry_check(retry_check, retry_limit, retries) -> None:
     """A reward always below retry_below: one renewal per credit phase until retry_limit, then the
     credit stays (credit phases start at 4, 9, 14, 19 with check 2 and turnover 3)."""
-    here = np.array([True, False])
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
-        tau=0, credit_after=4, retry_check=retry_check, retry_limit=retry_limit, retry_turnover=3))
-    for _ in range(30):
-        learner.learn(here, 1, -50.0, here, next_action=1)
+    learner = fed([-50.0] * 30, retry_check=retry_check, retry_limit=retry_limit, retry_turnover=3)
     assert learner.retries == retries and learner.credit_from == 4 + 5 * retries and learner._late()
 
 

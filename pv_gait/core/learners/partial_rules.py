@@ -631,18 +631,20 @@ class PartialRuleLearner:
             self.retries += 1  # credit_from moves to this step + retry_turnover
 
     @property
+    def _postponed(self) -> int:
+        """Steps by which the renewed turnovers moved the credit on: each a check retry_check steps
+        into a credit phase, then retry_turnover steps of turnover."""
+        return self.retries * (self.config.retry_check + self.config.retry_turnover)
+
+    @property
     def credit_from(self) -> int:
-        """The step at which the current (or the next) credit phase starts: ``credit_after``, moved on
-        by each renewed turnover (a check retry_check steps into a phase, then retry_turnover more)."""
-        cfg = self.config
-        return cfg.credit_after + self.retries * (cfg.retry_check + cfg.retry_turnover)
+        """The step at which the current (or the next) credit phase starts."""
+        return self.config.credit_after + self._postponed
 
     def _late(self, fraction: float = 1.0) -> bool:
         """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
-        them; a renewed turnover moves the end to ``credit_from``), or settled (``settle_rate``)."""
-        start = fraction * self.config.credit_after
-        if self.retries:
-            start += self.credit_from - self.config.credit_after
+        them), moved on by the renewed turnovers, or settled (``settle_rate``)."""
+        start = fraction * self.config.credit_after + self._postponed
         return self.steps >= start or self.settled_at is not None
 
     def _credit(self, rules: np.ndarray) -> None:
@@ -683,7 +685,7 @@ class PartialRuleLearner:
                     return
                 r1, r2 = rank[lo], rank[hi]
                 # The joined rule's key, made without its view. (A slot an earlier _add of this loop
-                # evicted holds the rule that _add put there: the first free slot is the evicted one.)
+                # evicted holds the rule that _add put there: it fills the slot it evicts.)
                 (v1, c1, o1), (v2, c2, o2) = self._slot_keys[r1], self._slot_keys[r2]
                 key = (v1 | v2, c1 | c2, o1 | o2)
                 if key in self._keys:
