@@ -541,6 +541,44 @@ def test_renewals_stop_at_retry_limit_and_never_happen_without_retry_check(retry
     assert learner.retries == retries and learner.credit_from == 4 + 5 * retries and learner._late()
 
 
+def test_with_retry_trend_every_check_renews_unless_erring_is_still_falling_from_retry_settled() -> None:
+    """retry_trend: a check every retry_check steps of a credit phase; a low recent reward renews
+    when erring has not fallen since the previous check (the phase's start for the first) or is
+    below retry_settled, and not while it is still falling from retry_settled or above. The step,
+    erring and reward are set by hand, one check at a time (settle_window 1: recent = reward)."""
+    learner = fed([], retry_check=2, retry_below=5.0, retry_turnover=3, settle_window=1, retry_limit=3,
+                  retry_trend=True, retry_settled=0.1)
+    # (step, erring, reward) -> (retries, credit_from) after it; the credit phase starts at 4.
+    for step, erring, reward, after in [
+            (4, 0.8, 0.0, (0, 4)),  # the phase's start: the first check's reference
+            (5, 0.9, 0.0, (0, 4)),  # not a check step
+            (6, 0.5, 0.0, (0, 4)),  # falling from 0.8: left to ramp
+            (8, 0.5, 0.0, (1, 11)),  # not fallen since 6: renewed, the credit from 8 + 3
+            (9, 0.5, 0.0, (1, 11)),  # in the renewed turnover: no check
+            (11, 0.6, 0.0, (1, 11)),  # the new phase's start
+            (13, 0.05, 0.0, (2, 16)),  # falling, but below retry_settled: settled on its gait, renewed
+            (16, 0.9, 0.0, (2, 16)),  # the reference is this phase's start, not the last check (0.05)
+            (18, 0.5, 0.0, (2, 16)),  # falling from 0.9: ramping
+            (20, 0.55, 10.0, (2, 16)),  # not falling, but the reward is worth keeping
+            (22, 0.1, 0.0, (2, 16)),  # falling from 0.55 to retry_settled itself: still ramping
+            (24, 0.1, 0.0, (3, 27)),  # not fallen since 22
+            (27, 1.0, 0.0, (3, 27)), (29, 1.0, 0.0, (3, 27))]:  # retry_limit reached
+        learner.steps, learner.erring = step, erring
+        learner._check_retry(reward)
+        assert (learner.retries, learner.credit_from) == after, step
+
+
+def test_without_retry_trend_only_the_first_check_of_a_phase_counts() -> None:
+    """Without retry_trend a phase's one check is retry_check steps in (the reward is worth keeping
+    there); a later check step with a low reward and a stalled erring renews only with it."""
+    for trend, retries in [(False, 0), (True, 1)]:
+        learner = fed([], retry_check=2, retry_below=5.0, settle_window=1, retry_trend=trend)
+        for step, erring, reward in [(4, 0.5, 0.0), (6, 0.4, 10.0), (8, 0.4, 0.0)]:  # kept at 6, stalled at 8
+            learner.steps, learner.erring = step, erring
+            learner._check_retry(reward)
+        assert learner.retries == retries, trend
+
+
 def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_settle_rate() -> None:
     """erring is an exponential average of the steps whose winner erred by more than delta; the
     first step it is below settle_rate, the credit modes start (as after credit_after), for good."""

@@ -287,6 +287,14 @@ DAMAGES = [
      "more retries than retry_limit"),
     ("pr", lambda a, m: m.update(retries=1, config={**m["config"], "retry_check": 1, "credit_after": m["steps"]}),
      "more retries than the run's steps allow"),  # the check would come one step after the checkpoint
+    ("pr", lambda a, m: m.pop("credit_from"), "credit_from missing or not a step"),
+    ("pr", _meta(credit_from=25000.0), "credit_from missing or not a step"),
+    ("pr", _meta(credit_from=24999), "credit_from moved without a renewal"),
+    ("pr", lambda a, m: m.update(retries=1, credit_from=m["steps"] + 10001,
+                                 config={**m["config"], "credit_after": 0, "retry_check": 1}),
+     "more retries than the run's steps allow"),  # a renewal's credit phase at most retry_turnover ahead
+    ("pr", _meta(retry_erring=1.5), r"retry_erring missing or outside \[0, 1\]"),
+    ("pr", lambda a, m: m.pop("retry_erring"), r"retry_erring missing or outside \[0, 1\]"),
     ("qlearning", _drop("values"), "Q table missing"),
     ("qlearning", _reshape("values"), "Q table has the wrong shape"),
     ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),
@@ -340,6 +348,20 @@ def test_a_renewed_turnover_keeps_its_schedule_through_a_checkpoint(tmp_path):
     assert learner.retries == 2 and learner.credit_from == 400 and not learner._late()
     loaded, _ = load_checkpoint(save_checkpoint(learner, tmp_path / "renewed.npz"))
     assert (loaded.retries, loaded.recent_reward, loaded.credit_from) == (2, learner.recent_reward, 400)
+    assert loaded.retry_erring == learner.retry_erring
+
+
+def test_a_renewal_at_a_later_check_keeps_its_credit_phase_through_a_checkpoint(tmp_path):
+    """With retry_trend a renewal can come at any check, so the credit phase's start is saved, not
+    derived: a learner whose first check ramped and whose second renewed resumes in the turnover."""
+    config = PRConfig(credit_after=100, retry_check=50, retry_below=1000.0, retry_turnover=100, retry_trend=True)
+    learner = make_learner("pr", 0, spawn_rngs(4)["learner"], pr_config=config)
+    for step, erring in [(100, 0.8), (150, 0.5), (200, 0.5)]:  # ramping at 150, stalled at 200
+        learner.steps, learner.erring = step, erring
+        learner._check_retry(0.0)
+    assert (learner.retries, learner.credit_from) == (1, 300)
+    loaded, _ = load_checkpoint(save_checkpoint(learner, tmp_path / "late_renewal.npz"))
+    assert (loaded.retries, loaded.credit_from, loaded.retry_erring) == (1, 300, 0.5) and not loaded._late()
 
 
 def test_a_settled_pr_learner_keeps_its_switch_through_a_checkpoint(tmp_path):

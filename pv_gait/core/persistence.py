@@ -78,7 +78,8 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
         meta.update(kind="pr", config=asdict(learner.config), n_legs=learner.n_legs, steps=learner.steps,
                     q_min=learner.q_min, q_max=learner.q_max, rules_generated=learner.rules_generated,
                     rules_removed=learner.rules_removed, erring=learner.erring, settled_at=learner.settled_at,
-                    recent_reward=learner.recent_reward, retries=learner.retries, rng=_rng_state(learner.rng))
+                    recent_reward=learner.recent_reward, retries=learner.retries,
+                    credit_from=learner.credit_from, retry_erring=learner.retry_erring, rng=_rng_state(learner.rng))
         arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
         meta.update(kind="handcoded", exploration=learner.exploration,
@@ -203,8 +204,14 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(isinstance(retries, int) and retries >= 0, "retries missing or negative")
     _need(retries <= config.retry_limit, "more retries than retry_limit")
     learner.recent_reward, learner.retries = float(recent), retries
-    _need(retries == 0 or (config.retry_check > 0 and learner.credit_from - config.retry_turnover <= learner.steps),
+    credit_from, retry_erring = meta.get("credit_from"), meta.get("retry_erring")
+    _need(isinstance(credit_from, int) and not isinstance(credit_from, bool), "credit_from missing or not a step")
+    _need(retries > 0 or credit_from == config.credit_after, "credit_from moved without a renewal")
+    earliest = config.credit_after + retries * (config.retry_check + config.retry_turnover)  # a check per phase
+    _need(retries == 0 or (config.retry_check > 0 and earliest <= credit_from <= learner.steps + config.retry_turnover),
           "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
+    _need(isinstance(retry_erring, (int, float)) and 0.0 <= retry_erring <= 1.0, "retry_erring missing or outside [0, 1]")
+    learner.credit_from, learner.retry_erring = credit_from, float(retry_erring)
     return learner
 
 

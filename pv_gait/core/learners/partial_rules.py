@@ -196,6 +196,15 @@ class PRConfig:
     """The recent reward below which ``retry_check`` renews the turnover (the tripod's is about 24.5)."""
     retry_turnover: int = 10000
     """Length (steps) of a renewed turnover phase."""
+    retry_trend: bool = False
+    """Check the credit phase every ``retry_check`` steps, not only once, and leave to ramp a learner
+    whose erring (the fraction of recent steps whose winner erred by more than delta) is still
+    falling from ``retry_settled`` or above: a check then renews only if erring has not fallen since
+    the previous check (the phase's start for the first), a gait that is not settling, or is below
+    ``retry_settled``, a learner settled on the gait it has (docs/algorithm.md, "A renewed turnover
+    that reads the trend (session 29)")."""
+    retry_settled: float = 0.1
+    """The erring below which ``retry_trend`` counts a learner as settled on its gait."""
     retry_limit: int = 1
     """At most this many renewals per run: the search is bounded, so a learner that ramps slowly
     (K = 100) keeps its gait after them (tuning seeds, K = 100: without a limit one seed renewed
@@ -224,6 +233,7 @@ class PRConfig:
             "retry_turnover must be an integer >= 1": (isinstance(self.retry_turnover, int)
                                                        and self.retry_turnover >= 1),
             "retry_limit must be an integer >= 0": isinstance(self.retry_limit, int) and self.retry_limit >= 0,
+            "retry_settled must be in [0, 1]": 0.0 <= self.retry_settled <= 1.0,
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
             "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
             "new_rule_credit must be >= 0": self.new_rule_credit >= 0.0,
@@ -308,6 +318,8 @@ class PartialRuleLearner:
         self.rules_generated = 0
         self.rules_removed = 0
         self.retries = 0  # renewed turnover phases (retry_check)
+        self.credit_from = config.credit_after  # the step at which the current (or the next) credit phase starts
+        self.retry_erring = 1.0  # erring at the previous check of the credit phase (or at its start)
         self._untested_bits = pack_features(np.ones(n_features, dtype=bool))  # a new rule's support, packed
         # (Initialize) the empty rule in slot 0: it never learns and stands for "nothing known"
         # (q = 0, c = 0), the value of an unconfident view in the seed paper.
@@ -623,23 +635,26 @@ class PartialRuleLearner:
 
     def _check_retry(self, reward: float) -> None:
         """Start the turnover phase again if, ``retry_check`` steps into a credit phase, the recent
-        reward is still below ``retry_below`` (the gait the credit keeps is not one worth keeping)."""
+        reward is still below ``retry_below`` (the gait the credit keeps is not one worth keeping);
+        with ``retry_trend`` at every ``retry_check`` steps of it, unless erring is still falling."""
         cfg = self.config
         self.recent_reward += (reward - self.recent_reward) / cfg.settle_window
-        if (self.retries < cfg.retry_limit and self.steps == self.credit_from + cfg.retry_check
-                and self.recent_reward < cfg.retry_below):
-            self.retries += 1  # credit_from moves to this step + retry_turnover
+        since = self.steps - self.credit_from
+        if since == 0:  # the phase's start: the first check's reference
+            self.retry_erring = self.erring
+        if (self.retries >= cfg.retry_limit or since <= 0 or since % cfg.retry_check
+                or (since > cfg.retry_check and not cfg.retry_trend)):
+            return
+        ramping = cfg.retry_trend and cfg.retry_settled <= self.erring < self.retry_erring
+        self.retry_erring = self.erring
+        if self.recent_reward < cfg.retry_below and not ramping:
+            self.retries += 1
+            self.credit_from = self.steps + cfg.retry_turnover
 
     @property
     def _postponed(self) -> int:
-        """Steps by which the renewed turnovers moved the credit on: each a check retry_check steps
-        into a credit phase, then retry_turnover steps of turnover."""
-        return self.retries * (self.config.retry_check + self.config.retry_turnover)
-
-    @property
-    def credit_from(self) -> int:
-        """The step at which the current (or the next) credit phase starts."""
-        return self.config.credit_after + self._postponed
+        """Steps by which the renewed turnovers moved the credit on."""
+        return self.credit_from - self.config.credit_after
 
     def _late(self, fraction: float = 1.0) -> bool:
         """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
