@@ -64,25 +64,68 @@ def test_greedy_winner_and_value_with_exclusions_are_the_same_as_before_the_kern
     assert math.fsum(k * float(x) for k, x in enumerate(out)) == 107430612.79290746
 
 
+C_TABLE = np.array([0.0, 0.25, 0.5, 0.5, 0.99])  # a plateau (i = 2, 3): equal scores of unequal evidence
+
+
+def lexsorted(slots: np.ndarray, i: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """The definition: by relevance c / (1 + e) down, then i down, then slot up."""
+    score = C_TABLE[i[slots].astype(np.int64)] / (1.0 + e[slots])
+    return slots[np.lexsort((slots, -i[slots], -score))]
+
+
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 4), st.integers(0, 2)), min_size=1, max_size=60),
-       st.booleans())
-def test_rank_is_lexsort_by_score_then_evidence_then_slot_cut_after_the_empty_rule(rules, long_runs) -> None:
-    """Few distinct scores make runs of ties, short and (with ``long_runs``, 30 copies) long ones; the
-    confidence table's plateau (i = 2, 3) makes ties of score between rules of unequal evidence."""
-    rules = [(0, 0, 0)] + (rules * 30 if long_runs else rules)  # slot 0: the empty rule, i = 0
-    c_table = np.array([0.0, 0.25, 0.5, 0.5, 0.99])
-    i = np.array([float(r[0]) for r in rules])
-    e = np.array([float(r[2]) for r in rules])
-    slots = np.arange(len(rules))
-    score = c_table[i.astype(np.int64)] / (1.0 + e)
-    want = slots[np.lexsort((slots, -i, -score))]
-    want = want[: int(np.flatnonzero(want == 0)[0]) + 1]
-    neg_score = kernels.neg_scores(slots, c_table, i, e)
-    assert np.array_equal(neg_score, -score)
-    by_score = np.argsort(neg_score, kind="quicksort")[::-1].copy()  # an argsort that breaks ties badly
-    by_score = by_score[np.argsort(neg_score[by_score], kind="stable")]
-    assert np.array_equal(kernels.rank(slots, neg_score, by_score, i), want)
+@given(st.integers(1, 60), st.booleans(), st.data())
+def test_reorder_keeps_every_rule_in_use_lexsorted_by_score_then_evidence_then_slot(n, long_runs, data) -> None:
+    """Few distinct (i, e) make runs of equal scores, short and (with ``long_runs``, 30 copies of
+    each rule) long; each new state changes some rules, puts some out of use and some back, as a
+    step does. The order kept from state to state is, each time, the definition's."""
+    n = n * 30 if long_runs else n
+    rule = st.tuples(st.integers(0, 4), st.integers(0, 2), st.booleans())
+    order = np.zeros(0, dtype=np.int64)
+    order_score, order_i, order_e = (np.zeros(n + 1) for _ in range(3))
+    ordered = np.zeros(n + 1, dtype=bool)
+    for _ in range(data.draw(st.integers(1, 4))):
+        rules = [(0, 0, True)] + data.draw(st.lists(rule, min_size=n, max_size=n))  # slot 0: the empty rule
+        i = np.array([float(r[0]) for r in rules])
+        e = np.array([float(r[1]) for r in rules])
+        in_use = np.array([r[2] for r in rules])
+        order = kernels.reorder(order, in_use, C_TABLE, i, e, order_score, order_i, order_e, ordered)
+        want = lexsorted(np.flatnonzero(in_use), i, e)
+        assert np.array_equal(order, want)
+        # A situation's ranking: its competing rules in that order, cut after the empty rule.
+        slots = np.flatnonzero(in_use & np.array([True] + data.draw(st.lists(st.booleans(), min_size=n, max_size=n))))
+        cut = lexsorted(slots, i, e)
+        cut = cut[: int(np.flatnonzero(cut == 0)[0]) + 1]
+        held = np.isin(np.arange(n + 1), slots)
+        bits = np.where(held, 0, 1).astype(np.int64)[:, None]  # the others need feature 0, absent
+        nobody = np.zeros(n + 1, dtype=bool)
+        assert np.array_equal(kernels.held_in_order(order, bits, np.zeros(1, dtype=bool), nobody), cut)
+        also = held & (np.arange(n + 1) % 2 == 1)  # half of them marked instead of held
+        bits = np.where(held & ~also, 0, 1).astype(np.int64)[:, None]
+        assert np.array_equal(kernels.held_in_order(order, bits, np.zeros(1, dtype=bool), also), cut)
+
+
+@pytest.mark.parametrize("config", [PRConfig(), PRConfig(tested_situations=False), PRConfig(pessimistic_views=True)],
+                         ids=["supports", "views", "pessimistic views"])
+def test_a_learners_ranking_is_the_definition_also_after_its_rules_are_changed_by_hand(config) -> None:
+    """The kept order serves every way a rule competes, and follows statistics set from outside."""
+    learner = run("pr", 5, 800, pr_config=config).learner
+    rng = np.random.default_rng(0)
+
+    def check() -> None:
+        for _ in range(30):
+            features = rng.random(learner.n_features) < 0.5
+            slots = learner.competing(features)
+            score = learner.confidence(slots) / (1.0 + learner.e[slots])
+            want = slots[np.lexsort((slots, -learner.i[slots], -score))]
+            assert np.array_equal(learner.ranking(features), want[: int(np.flatnonzero(want == 0)[0]) + 1])
+
+    check()
+    changed = rng.choice(np.flatnonzero(learner.in_use)[1:], 200, replace=False)
+    learner.i[changed] = rng.integers(0, learner.config.eta + 1, changed.size)
+    learner.e[changed] = rng.choice([0.0, 1.0, 7.5], changed.size)
+    learner._version += 1  # the situation cache's contract, as for every change the learner makes
+    check()
 
 
 @settings(max_examples=300, deadline=None)

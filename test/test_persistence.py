@@ -33,7 +33,9 @@ def test_a_loaded_checkpoint_continues_exactly_like_the_original(tmp_path, algor
 
 
 #: Attributes that are caches of other state, rebuilt on demand (never saved).
-CACHES = {"_structure", "_observed_cache", "_version", "_cache"}
+# Derived state a loaded learner rebuilds: pr's relevance order of its rules is made again at its first ranking.
+CACHES = {"_structure", "_observed_cache", "_version", "_cache", "_order", "_order_score", "_order_i", "_order_e",
+          "_ordered"}
 
 
 def _same(a, b) -> bool:

@@ -375,6 +375,12 @@ class PartialRuleLearner:
         self._slot_keys: list[tuple[int, int, int] | None] = [  # slot -> rule key
             self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None for s in range(self.capacity)]
         self._keys: dict[tuple[int, int, int], int] = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
+        # Every rule in relevance order, with the scores and i it was ordered by (kernels.reorder
+        # brings it up to date at each ranking): empty, so the first ranking orders every rule.
+        self._order = np.zeros(0, dtype=np.int64)
+        self._order_score, self._order_i, self._order_e = (np.zeros(self.capacity) for _ in range(3))
+        self._ordered = np.zeros(self.capacity, dtype=bool)
+        self._nobody = np.zeros(self.capacity, dtype=bool)  # no rule competes but by its mask
 
     def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None,
              bits: "np.ndarray | None" = None) -> int | None:
@@ -462,8 +468,12 @@ class PartialRuleLearner:
         tested = self._held(self._support_bits, features)
         if not self.config.pessimistic_views:
             return tested
+        return np.union1d(tested, self._pessimistic(features))
+
+    def _pessimistic(self, features: np.ndarray) -> np.ndarray:
+        """Active rules whose q < 0: with ``pessimistic_views`` they compete untested too."""
         active = self.active(features)
-        return np.union1d(tested, active[self.q[active] < 0.0])
+        return active[self.q[active] < 0.0]
 
     def ranking(self, features: np.ndarray) -> np.ndarray:
         """Competing rules in relevance order down to the empty rule (those after it claim nothing).
@@ -480,9 +490,15 @@ class PartialRuleLearner:
         version, cached_key, cached = self._cache
         if version == self._version and cached_key == key:
             return cached
-        slots = self.competing(features)
-        neg_score = kernels.neg_scores(slots, self._c_table, self.i, self.e)
-        ranked = kernels.rank(slots, neg_score, np.argsort(neg_score), self.i)
+        self._order = kernels.reorder(self._order, self.in_use, self._c_table, self.i, self.e, self._order_score,
+                                      self._order_i, self._order_e, self._ordered)
+        # The competing rules (as competing()) in relevance order, in one pass over the order.
+        also = self._nobody
+        if self.config.tested_situations and self.config.pessimistic_views:
+            also = np.zeros(self.capacity, dtype=bool)
+            also[self._pessimistic(features)] = True
+        bits = self._support_bits if self.config.tested_situations else self._view_bits
+        ranked = kernels.held_in_order(self._order, bits, features, also)
         out = (ranked, self.claims(ranked))
         self._cache = (self._version, key, out)
         return out

@@ -41,47 +41,88 @@ def held(mask_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray) -> np.
 
 
 @njit(cache=True)
-def neg_scores(slots: np.ndarray, c_table: np.ndarray, i: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """-c / (1 + e) of each slot, the relevance that ranks the rules (negated: ascending sorts)."""
-    out = np.empty(slots.size)
-    for k in range(slots.size):
-        s = slots[k]
-        out[k] = -(c_table[np.int64(i[s])] / (1.0 + e[s]))
+def _ranks_before(score_a: float, i_a: float, a: int, score_b: float, i_b: float, b: int) -> bool:
+    """Whether slot ``a`` ranks before slot ``b``: a lower negated relevance, then more evidence
+    (a higher i), then the lower slot (np.lexsort((slots, -i, neg_score)), a total order)."""
+    return score_a < score_b or (score_a == score_b and (i_a > i_b or (i_a == i_b and a < b)))
+
+
+@njit(cache=True)
+def reorder(order: np.ndarray, in_use: np.ndarray, c_table: np.ndarray, i: np.ndarray, e: np.ndarray,
+            order_score: np.ndarray, order_i: np.ndarray, order_e: np.ndarray, ordered: np.ndarray) -> np.ndarray:
+    """Every rule in use in relevance order (as :func:`_ranks_before`), brought up to date from
+    ``order``, the order last made: ``order_i`` and ``order_e`` hold the i and e each slot was placed
+    with, ``order_score`` its negated relevance then, ``ordered`` whether it is in ``order`` (all
+    updated in place). The slots whose i or e changed, or that came into use, are taken out, sorted
+    and put back where they belong (a binary search each); those out of use are dropped. A step
+    changes a few dozen rules of some hundreds, so this costs a pass over the slots instead of a
+    sort of each situation's rules."""
+    n = in_use.size
+    moved = np.zeros(n, dtype=np.bool_)
+    changed = np.empty(n, dtype=np.int64)
+    k = 0
+    for s in range(n):
+        if in_use[s]:
+            if not ordered[s] or i[s] != order_i[s] or e[s] != order_e[s]:
+                moved[s] = True
+                changed[k] = s
+                k += 1
+                order_i[s], order_e[s], ordered[s] = i[s], e[s], True
+                order_score[s] = -(c_table[np.int64(i[s])] / (1.0 + e[s]))
+        else:
+            ordered[s] = False
+    kept = np.empty(order.size, dtype=np.int64)
+    m = 0
+    for s in order:
+        if ordered[s] and not moved[s]:
+            kept[m] = s
+            m += 1
+    if k == 0 and m == order.size:
+        return order
+    # The changed slots (ascending) sorted by score, then i down, then slot: two stable passes.
+    changed = changed[:k]
+    by_i = changed[np.argsort(-order_i[changed], kind="mergesort")]
+    sorted_changed = by_i[np.argsort(order_score[by_i], kind="mergesort")]
+    out = np.empty(m + k, dtype=np.int64)
+    a = o = 0  # next kept slot to copy, next place in out
+    for y in sorted_changed:
+        lo, hi = a, m  # the first kept slot y ranks before, from a on (binary search)
+        while lo < hi:
+            mid = (lo + hi) // 2
+            x = kept[mid]
+            if _ranks_before(order_score[y], order_i[y], y, order_score[x], order_i[x], x):
+                hi = mid
+            else:
+                lo = mid + 1
+        out[o:o + lo - a] = kept[a:lo]
+        o += lo - a
+        a = lo
+        out[o] = y
+        o += 1
+    out[o:] = kept[a:m]
     return out
 
 
 @njit(cache=True)
-def rank(slots: np.ndarray, neg_score: np.ndarray, by_score: np.ndarray, i: np.ndarray) -> np.ndarray:
-    """``slots`` (ascending, the empty rule, slot 0, first) in relevance order, cut after the empty
-    rule: what np.lexsort((slots, -i, neg_score)) gives. ``by_score`` is an argsort of ``neg_score``
-    (numpy's, faster than a compiled one; its order among equal scores does not matter): each run of
-    equal scores is put in order of i down, then slot up, here, up to the run of the empty rule."""
-    n = slots.size
-    order = by_score.copy()
-    start = 0
-    while start < n:
-        end = start + 1
-        while end < n and neg_score[order[end]] == neg_score[order[start]]:
-            end += 1
-        if end - start > 16:  # a long run: sort it by a unique key, (i down, position up)
-            key = np.empty(end - start, dtype=np.int64)
-            for a in range(start, end):
-                key[a - start] = -np.int64(i[slots[order[a]]]) * n + order[a]
-            order[start:end] = order[start:end][np.argsort(key)]
-        else:  # insertion sort: the keys are unique, so any correct sort gives this order
-            for a in range(start + 1, end):
-                x = order[a]
-                b = a - 1
-                while b >= start and (i[slots[order[b]]] < i[slots[x]]
-                                      or (i[slots[order[b]]] == i[slots[x]] and order[b] > x)):
-                    order[b + 1] = order[b]
-                    b -= 1
-                order[b + 1] = x
-        for a in range(start, end):
-            if order[a] == 0:
-                return slots[order[: a + 1]]
-        start = end
-    return slots[order]  # not reached while slot 0 is among the slots
+def held_in_order(order: np.ndarray, mask_bits: np.ndarray, features: np.ndarray, also: np.ndarray) -> np.ndarray:
+    """The slots of ``order`` whose packed mask (as :func:`held`) the situation holds, or that
+    ``also`` marks, in that order, cut after the empty rule (slot 0, whose mask is empty): the
+    ranking of a situation, in one pass over the order."""
+    situation_bits = pack(features)
+    out = np.empty(order.size, dtype=np.int64)
+    n = 0
+    for s in order:
+        inside = True
+        for w in range(situation_bits.size):
+            if mask_bits[s, w] & ~situation_bits[w]:
+                inside = False
+                break
+        if inside or also[s]:
+            out[n] = s
+            n += 1
+            if s == 0:
+                break
+    return out[:n]
 
 
 @njit(cache=True)
