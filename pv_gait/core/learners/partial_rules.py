@@ -375,12 +375,13 @@ class PartialRuleLearner:
         self._slot_keys: list[tuple[int, int, int] | None] = [  # slot -> rule key
             self._key(self.view[s], self.care[s], self.val[s]) if self.in_use[s] else None for s in range(self.capacity)]
         self._keys: dict[tuple[int, int, int], int] = {key: s for s, key in enumerate(self._slot_keys) if key is not None}
-        # Every rule in relevance order, with the scores and i it was ordered by (kernels.reorder
-        # brings it up to date at each ranking): empty, so the first ranking orders every rule.
+        # Every rule in use in relevance order, with the score, i and e each was placed by
+        # (kernels.reorder brings it up to date at each ranking): empty, so the first ranking
+        # orders every rule. Derived state: checkpoints do not keep it.
         self._order = np.zeros(0, dtype=np.int64)
         self._order_score, self._order_i, self._order_e = (np.zeros(self.capacity) for _ in range(3))
         self._ordered = np.zeros(self.capacity, dtype=bool)
-        self._nobody = np.zeros(self.capacity, dtype=bool)  # no rule competes but by its mask
+        self._nobody = np.zeros(self.capacity, dtype=bool)  # held_in_order's also: rules compete by their masks alone
 
     def _add(self, view: np.ndarray, care: int, val: int, key: "tuple[int, int, int] | None" = None,
              bits: "np.ndarray | None" = None) -> int | None:
