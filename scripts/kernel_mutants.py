@@ -1,6 +1,7 @@
 """Hand-made mutants of the compiled kernels of `pr`, each run against the tests of the learner.
 
-Usage: ``python scripts/kernel_mutants.py`` from the checkout (about ten minutes). mutmut (`make
+Usage: ``python scripts/kernel_mutants.py [NAME]`` from the checkout (about half an hour on 2
+cores; with NAME only the mutants whose name contains it, e.g. ``first_unused``). mutmut (`make
 mutate`) leaves decorated functions alone, and every kernel is decorated with numba's ``njit``,
 so this script mutates them instead: each mutant below replaces one piece of
 ``pv_gait/core/learners/partial_rules_kernels.py``, the tests of the learner run against it (a
@@ -112,10 +113,12 @@ MUTANTS: list[tuple[str, str, str, str]] = [
      'order = keep[np.argsort(-values[keep], kind="quicksort")[::-1]]', ""),
     ("best_action: a candidate skipped after a covered one", "            return action, k\n        pos += 1",
      "            return action, k\n        pos += 2", ""),
-    ("first_unused: the last unused slot", "                if found < 0:\n                    found = s",
-     "                if True:\n                    found = s", ""),
-    ("first_unused: fractional wins not declined", "            elif not wins[s] >= 1.0:\n                return -1",
-     "            elif False:\n                return -1", ""),
+    ("first_unused: a used slot taken", "            if wins[s] == 0.0:\n                return s",
+     "            if wins[s] <= 1.0:\n                return s", ""),
+    ("first_unused: fractional wins not declined", "            if not wins[s] >= 1.0:\n                return -1",
+     "            if False:\n                return -1", ""),
+    ("first_unused: a count of exactly 1 declined", "            if not wins[s] >= 1.0:",
+     "            if not wins[s] > 1.0:", ""),
     ("fade: the forget-th idle visit not enough", "        if idle[s] >= forget:", "        if idle[s] > forget:", ""),
     ("fade: an update does not restart the count", "    for s in updated:\n        idle[s] = 0.0",
      "    for s in updated:\n        idle[s] = idle[s]", ""),
@@ -125,11 +128,15 @@ MUTANTS: list[tuple[str, str, str, str]] = [
 ]
 
 
-def main() -> int:
+def main(argv: list[str]) -> int:
+    chosen = [m for m in MUTANTS if not argv or argv[0] in m[0]]
+    if not chosen:
+        print(f"no mutant's name contains {argv[0]!r}")
+        return 2
     source = KERNELS.read_text()
     failures = 0
     try:
-        for name, old, new, reason in MUTANTS:
+        for name, old, new, reason in chosen:
             if source.count(old) != 1:
                 print(f"does not apply ({source.count(old)} matches): {name}")
                 failures += 1
@@ -143,9 +150,9 @@ def main() -> int:
             print(f"{verdict:10s} {name}" + (f" ({reason})" if reason and not killed else ""), flush=True)
     finally:
         KERNELS.write_text(source)
-    print(f"{len(MUTANTS)} mutants; unexplained survivors or stale entries: {failures}")
+    print(f"{len(chosen)} mutants; unexplained survivors or stale entries: {failures}")
     return 1 if failures else 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

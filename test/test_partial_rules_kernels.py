@@ -176,9 +176,10 @@ def test_greedy_never_returns_an_excluded_action_also_when_the_empty_rule_decide
                           st.integers(0, 40)), min_size=2, max_size=30), st.integers(0, 3))
 def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) -> None:
     """Where it answers, the slot is np.argmin of wins exp(-age / horizon) over the evictable slots,
-    as the eviction computed it; it declines (-1) when no evictable slot is unused or when some
-    evictable slot's wins lie strictly between 0 and 1 (a count a use cannot leave): the smallest
-    double, 5e-324, decays to 0 here (a horizon of 10 steps) and ties with the unused slots."""
+    as the eviction computed it; it declines (-1) exactly when no evictable slot is unused or some
+    evictable slot before the first unused one has wins strictly between 0 and 1 (a count a use
+    cannot leave): the smallest double, 5e-324, decays to 0 here (a horizon of 10 steps) and ties
+    with the unused slots, which the argmin resolves to the first of them."""
     in_use = np.array([u for u, *_ in slots])
     created = np.array([float(c) for _, c, _, _ in slots])
     wins = np.array([w for *_, w, _ in slots])
@@ -186,10 +187,12 @@ def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) ->
     steps, n_initial = 45, 1
     found = kernels.first_unused(in_use, created, wins, steps, n_initial, protect)
     ev, age = kernels.evictable(in_use, created, last_win, steps, n_initial, protect)
+    unused = np.flatnonzero(wins[ev] == 0.0)
+    fractional = (wins[ev] > 0.0) & (wins[ev] < 1.0)
+    declines = unused.size == 0 or bool(fractional[:unused[0]].any())
+    assert (found < 0) == declines
     if found >= 0:
         assert found == int(ev[np.argmin(wins[ev] * np.exp(-age / 10.0))])
-    else:
-        assert not (wins[ev] == 0.0).any() or ((wins[ev] > 0.0) & (wins[ev] < 1.0)).any()
 
 
 @settings(max_examples=300, deadline=None)

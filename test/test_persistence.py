@@ -270,6 +270,7 @@ DAMAGES = [
     ("pr", _set("created", 1, np.nan), "statistics contain NaN or infinity"),
     ("pr", _set("i", 1, 2.5), r"confidence indices outside \[0, eta\]"),
     ("pr", _set("e", 1, -0.5), "negative error estimates"),
+    ("pr", _set("wins", 1, -1.0), "negative usefulness counts"),
     ("pr", _meta(n_actions=32), "n_actions is not 2\\^n_legs"),
     ("pr", _meta(erring=1.5), r"erring missing or outside \[0, 1\]"),
     ("pr", _meta(erring=-0.01), r"erring missing or outside \[0, 1\]"),

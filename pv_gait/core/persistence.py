@@ -187,6 +187,7 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     i = arrays["i"]
     _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")
     _need(bool(np.all(arrays["e"] >= 0)), "negative error estimates")
+    _need(bool(np.all(arrays["wins"] >= 0)), "negative usefulness counts")  # the eviction's scan relies on it
     for name in PR_ARRAYS:
         getattr(learner, name)[:] = arrays[name]
     learner._rebuild_index()

@@ -431,8 +431,7 @@ class PartialRuleLearner:
             slot = int(slots[np.argmin(useful)])
         del self._keys[self._slot_keys[slot]]
         self._slot_keys[slot] = None
-        self.in_use[slot] = False
-        self.view[slot], self._view_bits[slot] = False, 0
+        self.in_use[slot] = False  # its view and masks: _add, the only caller, overwrites them
         self._version += 1
         self.rules_removed += 1
         return slot

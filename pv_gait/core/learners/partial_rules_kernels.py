@@ -513,19 +513,19 @@ def best_action(values: np.ndarray, care: np.ndarray, val: np.ndarray, avoid: np
 def first_unused(in_use: np.ndarray, created: np.ndarray, wins: np.ndarray, steps: int, n_initial: int,
                  protect: int) -> int:
     """The first evictable slot (as :func:`evictable` lists them) that has never been used (wins 0),
-    provided every evictable slot's wins are 0 or at least 1; -1 otherwise. Such a slot is the one
-    the usefulness decay would evict, with no ``exp`` computed: its usefulness is 0, and every used
-    one's is at least exp(-age / horizon) > 0 (a use adds 1 to the decayed count; the caller checks
-    that the decay cannot underflow)."""
-    found = -1
+    provided every evictable slot before it has wins of at least 1; -1 otherwise. Such a slot is the
+    one the usefulness decay would evict, with no ``exp`` computed: its usefulness is 0, every used
+    one before it has at least exp(-age / horizon) > 0 (a use adds 1 to the decayed count; the caller
+    checks that the decay cannot underflow), and the slots after it, whose wins are never negative
+    (the learner adds to them, a checkpoint is refused otherwise), cannot go below 0, where the
+    argmin keeps the first slot. So the scan stops at the answer instead of reading every slot."""
     for s in range(in_use.size):
         if _may_go(s, in_use[s], created[s], steps, n_initial, protect):
             if wins[s] == 0.0:
-                if found < 0:
-                    found = s
-            elif not wins[s] >= 1.0:
+                return s
+            if not wins[s] >= 1.0:
                 return -1
-    return found
+    return -1
 
 
 @njit(cache=True)
