@@ -549,7 +549,10 @@ class PartialRuleLearner:
         their number.
         """
         ranked, claims = self._situation(check_features(features, self.n_features))
-        u = self.rng.random((2, ranked.size)) ** (1.0 / self._claim_sizes(claims[0]))
+        sizes = self._claim_sizes(claims[0])
+        u = self.rng.random((2, ranked.size))
+        # Nearly every claim is one action, whose u^(1/1) is u itself (pow(x, 1) is exact): raise the others only.
+        np.power(u, 1.0 / sizes, out=u, where=sizes > 1.0)
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
         if self.config.late_explore < 1.0 and self._late(self.config.explore_from):
             q = self.q[ranked]
