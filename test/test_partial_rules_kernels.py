@@ -67,10 +67,15 @@ def test_greedy_winner_and_value_with_exclusions_are_the_same_as_before_the_kern
 C_TABLE = np.array([0.0, 0.25, 0.5, 0.5, 0.99])  # a plateau (i = 2, 3): equal scores of unequal evidence
 
 
-def lexsorted(slots: np.ndarray, i: np.ndarray, e: np.ndarray) -> np.ndarray:
+def lexsorted(slots: np.ndarray, i: np.ndarray, e: np.ndarray, c_table: np.ndarray = C_TABLE) -> np.ndarray:
     """The definition: by relevance c / (1 + e) down, then i down, then slot up."""
-    score = C_TABLE[i[slots].astype(np.int64)] / (1.0 + e[slots])
+    score = c_table[i[slots].astype(np.int64)] / (1.0 + e[slots])
     return slots[np.lexsort((slots, -i[slots], -score))]
+
+
+def through_the_empty_rule(order: np.ndarray) -> np.ndarray:
+    """A ranking: the order cut after the empty rule (slot 0); the rules after it claim nothing."""
+    return order[: int(np.flatnonzero(order == 0)[0]) + 1]
 
 
 @settings(max_examples=200, deadline=None)
@@ -94,8 +99,7 @@ def test_reorder_keeps_every_rule_in_use_lexsorted_by_score_then_evidence_then_s
         assert np.array_equal(order, want)
         # A situation's ranking: its competing rules in that order, cut after the empty rule.
         slots = np.flatnonzero(in_use & np.array([True] + data.draw(st.lists(st.booleans(), min_size=n, max_size=n))))
-        cut = lexsorted(slots, i, e)
-        cut = cut[: int(np.flatnonzero(cut == 0)[0]) + 1]
+        cut = through_the_empty_rule(lexsorted(slots, i, e))
         held = np.isin(np.arange(n + 1), slots)
         bits = np.where(held, 0, 1).astype(np.int64)[:, None]  # the others need feature 0, absent
         nobody = np.zeros(n + 1, dtype=bool)
@@ -115,10 +119,8 @@ def test_a_learners_ranking_is_the_definition_also_after_its_rules_are_changed_b
     def check() -> None:
         for _ in range(30):
             features = rng.random(learner.n_features) < 0.5
-            slots = learner.competing(features)
-            score = learner.confidence(slots) / (1.0 + learner.e[slots])
-            want = slots[np.lexsort((slots, -learner.i[slots], -score))]
-            assert np.array_equal(learner.ranking(features), want[: int(np.flatnonzero(want == 0)[0]) + 1])
+            want = lexsorted(learner.competing(features), learner.i, learner.e, learner._c_table)
+            assert np.array_equal(learner.ranking(features), through_the_empty_rule(want))
 
     check()
     changed = rng.choice(np.flatnonzero(learner.in_use)[1:], 200, replace=False)
