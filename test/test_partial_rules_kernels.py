@@ -144,6 +144,50 @@ def test_undominated_keeps_exactly_the_claims_no_earlier_claim_contains(claims) 
     assert kernels.undominated(care, val, 15).tolist() == want
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.integers(0, 2**62 - 1), min_size=1, max_size=60), st.integers(1, 1500), st.integers(0, 2**32))
+def test_undominated_keeps_the_first_full_claim_of_each_action_with_62_legs(pool, n, seed) -> None:
+    """Full claims only (62 legs, as many as a learner takes), drawn from a small pool of actions so
+    that most repeat: the first of each action is kept. Up to 1,500 claims, many more than the table
+    of seen actions has in a run, so lookups run through collisions and long probe sequences."""
+    val = np.random.default_rng(seed).choice(np.array(pool, dtype=np.int64), n)
+    first = {}
+    for k, v in enumerate(val.tolist()):
+        first.setdefault(v, k)
+    all_legs = 2**62 - 1
+    assert kernels.undominated(np.full(n, all_legs, dtype=np.int64), val, all_legs).tolist() == sorted(first.values())
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 130), st.integers(1, 40), st.integers(0, 2**32))
+def test_held_lists_the_slots_in_use_whose_mask_the_situation_holds(n_features, n_slots, seed) -> None:
+    """The definition, on masks of one to three words; the empty masks of free slots (a learner's
+    before its pool fills) are held by every situation but are not rules."""
+    rng = np.random.default_rng(seed)
+    masks = rng.random((n_slots, n_features)) < rng.choice([0.02, 0.2])
+    masks[rng.random(n_slots) < 0.3] = False
+    in_use = rng.random(n_slots) < 0.7
+    features = rng.random(n_features) < 0.8
+    want = [s for s in range(n_slots) if in_use[s] and not (masks[s] & ~features).any()]
+    assert kernels.held(pack_features(masks), in_use, features).tolist() == want
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(1, 130), st.integers(1, 40), st.integers(0, 2**32))
+def test_held_in_order_keeps_the_order_of_the_held_or_marked_slots_up_to_the_empty_rule(
+        n_features, n_slots, seed) -> None:
+    """The definition, on masks of one to three words, slot 0 the empty rule's empty mask."""
+    rng = np.random.default_rng(seed)
+    masks = rng.random((n_slots, n_features)) < rng.choice([0.02, 0.2])
+    masks[0] = False
+    order = rng.permutation(n_slots)
+    also = rng.random(n_slots) < 0.2
+    features = rng.random(n_features) < 0.8
+    kept = [int(s) for s in order if also[s] or not (masks[s] & ~features).any()]
+    want = kept[: kept.index(0) + 1]
+    assert kernels.held_in_order(order, pack_features(masks), features, also).tolist() == want
+
+
 @given(st.integers(1, 200).flatmap(lambda n: st.lists(st.booleans(), min_size=n, max_size=n)))
 def test_pack_is_numpys_packbits_in_64_bit_words(features) -> None:
     """Lengths drawn evenly up to 200: masks of one, two, three and four words."""

@@ -107,22 +107,35 @@ def reorder(order: np.ndarray, in_use: np.ndarray, c_table: np.ndarray, i: np.nd
 def held_in_order(order: np.ndarray, mask_bits: np.ndarray, features: np.ndarray, also: np.ndarray) -> np.ndarray:
     """The slots of ``order`` whose packed mask (as :func:`held`) the situation holds, or that
     ``also`` marks, in that order, cut after the empty rule (slot 0, whose mask is empty): the
-    ranking of a situation, in one pass over the order."""
-    situation_bits = pack(features)
+    ranking of a situation, in one pass over the order.
+
+    The masks are tested first in slot order, then the order reads the answers: walking the order
+    through the masks themselves jumps about memory (the order is a permutation of the slots), and
+    took twice as long (docs/algorithm.md, "The compiled hot path")."""
+    inside = _holds(mask_bits, features)
     out = np.empty(order.size, dtype=np.int64)
     n = 0
     for s in order:
-        inside = True
-        for w in range(situation_bits.size):
-            if mask_bits[s, w] & ~situation_bits[w]:
-                inside = False
-                break
-        if inside or also[s]:
-            out[n] = s
-            n += 1
-            if s == 0:
-                break
+        keep = inside[s] | also[s]
+        out[n] = s  # written always, kept by the count: no branch on the rules that fail
+        n += keep
+        if s == 0 and keep:
+            break
     return out[:n]
+
+
+@njit(cache=True)
+def _holds(mask_bits: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """For every slot, whether the situation ``features`` holds its packed mask (a row of
+    ``mask_bits``): no mask bit outside the situation's, word by word, without branches."""
+    situation_bits = pack(features)
+    inside = np.empty(mask_bits.shape[0], dtype=np.bool_)
+    for s in range(mask_bits.shape[0]):
+        holds = True
+        for w in range(situation_bits.size):
+            holds &= (mask_bits[s, w] & ~situation_bits[w]) == 0
+        inside[s] = holds
+    return inside
 
 
 @njit(cache=True)
@@ -170,17 +183,32 @@ def claims(ranked: np.ndarray, care: np.ndarray, val: np.ndarray, seen_step: np.
 
 
 @njit(cache=True)
+def _table_slot(x: int, bits: int) -> int:
+    """Fibonacci hashing: the top ``bits`` bits of x times 2^64 / golden ratio (wrapping int64 product)."""
+    return (x * -7046029254386353131) >> (64 - bits) & ((1 << bits) - 1)
+
+
+@njit(cache=True)
 def undominated(care: np.ndarray, val: np.ndarray, all_legs: int) -> np.ndarray:
     """Indices (ascending) of the claims that no single earlier (more relevant) claim contains."""
     n = care.size
     keep = np.ones(n, dtype=np.bool_)
-    seen = set()  # a full claim is one action: all but the first full claim of each are dominated
+    # A full claim is one action: all but the first full claim of each are dominated. The firsts are
+    # found with an open-addressing table of the claims seen (a numba set costs ~20 ns an operation,
+    # most of this function's time with hundreds of full claims; the table, a few).
+    bits = 1
+    while (1 << bits) < 2 * n:  # at most half full: short probe runs
+        bits += 1
+    first = np.full(1 << bits, -1, dtype=np.int64)  # a claim index per slot, -1 for none
     for k in range(n):
         if care[k] == all_legs:
-            if val[k] in seen:
+            h = _table_slot(val[k], bits)
+            while first[h] >= 0 and val[first[h]] != val[k]:
+                h = (h + 1) & ((1 << bits) - 1)
+            if first[h] >= 0:
                 keep[k] = False
             else:
-                seen.add(val[k])
+                first[h] = k
     for p in range(n):
         cp = care[p]
         if cp == all_legs:
@@ -232,14 +260,14 @@ def next_candidate(order: np.ndarray, start: int, keep: np.ndarray, care: np.nda
 def agreeing(view_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray, care: np.ndarray, val: np.ndarray,
              action: int) -> np.ndarray:
     """The active rules (:func:`held` by their views) whose command ``action`` carries out, the empty
-    rule (slot 0) left out."""
-    active = held(view_bits, in_use, features)
-    out = np.empty(active.size, dtype=np.int64)
+    rule (slot 0) left out: one pass over the slots, each written and kept by a count (no branch to
+    mispredict on the rules that fail)."""
+    inside = _holds(view_bits, features)
+    out = np.empty(in_use.size, dtype=np.int64)
     n = 0
-    for s in active:
-        if s != 0 and (action ^ val[s]) & care[s] == 0:
-            out[n] = s
-            n += 1
+    for s in range(1, in_use.size):
+        out[n] = s
+        n += in_use[s] & inside[s] & ((action ^ val[s]) & care[s] == 0)
     return out[:n]
 
 
