@@ -624,7 +624,7 @@ class PartialRuleLearner:
             self.last_win[w] = self.steps
 
         # (Rules of the executed command) every active feature gets its rule for command a.
-        covered = np.flatnonzero(features).tolist()
+        covered = features.nonzero()[0].tolist()  # np.flatnonzero is 1.3 us slower a call (its ravel)
         if cfg.cover:
             missing = [f for f in covered if (self._one_hot_keys[f], self._all_legs, a) not in self._keys]
             if cfg.cover < len(missing):  # no draw otherwise: runs that can cover every feature stay the same
