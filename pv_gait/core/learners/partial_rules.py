@@ -508,7 +508,7 @@ class PartialRuleLearner:
 
         A rule that names every leg claims one action: it wins it exactly when it is not
         dominated (a single action is in a union of cubes only if it is in one of them).
-        Cost: O(rules * partial rules); rules naming every leg are compared by value (a hash set).
+        Cost: O(rules * partial rules); rules naming every leg are compared by value (a hash table).
         """
         return kernels.undominated(care, val, self._all_legs)
 

@@ -194,8 +194,8 @@ def undominated(care: np.ndarray, val: np.ndarray, all_legs: int) -> np.ndarray:
     n = care.size
     keep = np.ones(n, dtype=np.bool_)
     # A full claim is one action: all but the first full claim of each are dominated. The firsts are
-    # found with an open-addressing table of the claims seen (a numba set costs ~20 ns an operation,
-    # most of this function's time with hundreds of full claims; the table, a few).
+    # found with an open-addressing table of the claims seen: with numba's set instead, a call over
+    # some 400 claims took 5.27 us instead of 4.11 (docs/algorithm.md, "Branches and a set").
     bits = 1
     while (1 << bits) < 2 * n:  # at most half full: short probe runs
         bits += 1
