@@ -18,30 +18,34 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
 from hexapod_sim.model import N_LEGS
 from pv_gait.core.features import N_LEG_FEATURES
-from pv_gait.core.learners import PRConfig, make_learner
+from pv_gait.core.learners import Learner, PRConfig, make_learner
 from pv_gait.core.runner import make_env
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import TaskConfig
+from pv_gait.tools.args import nonnegative_int, positive_int
 
+CHECKOUT = Path(__file__).resolve().parents[1]  # the repository whose revisions are read
 LEARNER = "pv_gait/core/learners/partial_rules.py"
 KERNELS = "pv_gait/core/learners/partial_rules_kernels.py"
 KERNELS_IMPORT = "from pv_gait.core.learners import partial_rules_kernels as kernels\n"
 
 
-def load_revision(rev: str, where: Path):
+def load_revision(rev: str, where: Path) -> ModuleType:
     """REV's partial-rule module, importing REV's kernels (both written to ``where``)."""
     def show(path: str) -> str:
-        done = subprocess.run(["git", "show", f"{rev}:{path}"], capture_output=True, text=True)
+        done = subprocess.run(["git", "show", f"{rev}:{path}"], capture_output=True, text=True, cwd=CHECKOUT)
         if done.returncode:
             raise SystemExit(f"speed_ab: cannot read {path} at {rev!r}: {done.stderr.strip()}")
         return done.stdout
@@ -52,14 +56,13 @@ def load_revision(rev: str, where: Path):
     (where / "ab_rev_kernels.py").write_text(show(KERNELS))
     (where / "ab_rev_partial_rules.py").write_text(learner.replace(KERNELS_IMPORT, "import ab_rev_kernels as kernels\n"))
     sys.path.insert(0, str(where))
-    import ab_rev_partial_rules  # noqa: E402 (written just above)
-    return ab_rev_partial_rules
+    return importlib.import_module("ab_rev_partial_rules")
 
 
 class Lockstep:
     """One learner on its own environment, advanced a chunk at a time as the runner's loop does."""
 
-    def __init__(self, learner, seed: int, k: int) -> None:
+    def __init__(self, learner: Learner, seed: int, k: int) -> None:
         self.learner, self.env = learner, make_env(TaskConfig(n_irrelevant=k))
         obs, _ = self.env.reset(seed=seed)
         self.features, self.rewards = obs.view(bool), []
@@ -80,26 +83,13 @@ class Lockstep:
         return time.perf_counter() - start
 
 
-def at_least(low: int):
-    """An argparse type: an integer >= ``low``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
-        return value
-    return parse
-
-
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("rev", help="git revision whose learner is compared with the working tree's")
-    parser.add_argument("--steps", type=at_least(1), default=20000, help="steps per learner (default 20000)")
-    parser.add_argument("--chunk", type=at_least(1), default=500, help="steps per timed chunk (default 500)")
-    parser.add_argument("--seed", type=at_least(0), default=0, help="seed of both runs (default 0)")
-    parser.add_argument("--k", type=at_least(0), default=0, help="irrelevant features (default 0)")
+    parser.add_argument("--steps", type=positive_int, default=20000, help="steps per learner (default 20000)")
+    parser.add_argument("--chunk", type=positive_int, default=500, help="steps per timed chunk (default 500)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="seed of both runs (default 0)")
+    parser.add_argument("--k", type=nonnegative_int, default=0, help="irrelevant features (default 0)")
     args = parser.parse_args(argv)
     if args.steps < 2 * args.chunk:
         parser.error("--steps must hold at least two chunks")
@@ -107,11 +97,11 @@ def main(argv: list[str]) -> int:
         rev = load_revision(args.rev, Path(tmp))
         n_features = N_LEG_FEATURES + args.k
 
-        def rev_learner(seed: int, **changes):
+        def rev_learner(seed: int, **changes: int) -> Learner:
             config = dataclasses.replace(rev.PRConfig(), **changes)
             return rev.PartialRuleLearner(n_features, N_LEGS, spawn_rngs(seed)["learner"], config)
 
-        def new_learner(seed: int, **changes):
+        def new_learner(seed: int, **changes: int) -> Learner:
             return make_learner("pr", args.k, spawn_rngs(seed)["learner"], pr_config=PRConfig(**changes))
 
         # Untimed: compile (or load) every kernel of both versions, those of the credit phase too
