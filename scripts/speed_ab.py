@@ -31,7 +31,7 @@ import numpy as np
 from hexapod_sim.model import N_LEGS
 from pv_gait.core.features import N_LEG_FEATURES
 from pv_gait.core.learners import Learner, PRConfig, make_learner
-from pv_gait.core.runner import make_env
+from pv_gait.core.runner import control_step, make_env
 from pv_gait.core.seeding import spawn_rngs
 from pv_gait.core.task import TaskConfig
 from pv_gait.tools.args import nonnegative_int, positive_int
@@ -60,7 +60,7 @@ def load_revision(rev: str, where: Path) -> ModuleType:
 
 
 class Lockstep:
-    """One learner on its own environment, advanced a chunk at a time as the runner's loop does."""
+    """One learner on its own environment, advanced a chunk at a time by the runner's control step."""
 
     def __init__(self, learner: Learner, seed: int, k: int) -> None:
         self.learner, self.env = learner, make_env(TaskConfig(n_irrelevant=k))
@@ -71,15 +71,8 @@ class Lockstep:
         """Seconds spent on ``steps`` more steps."""
         start = time.perf_counter()
         for _ in range(steps):
-            action = self.learner.act(self.features)
-            obs, reward, _, truncated, _ = self.env.step(action)
-            if truncated:
-                obs, _ = self.env.reset()
-            next_features = obs.view(bool)
-            if not truncated:
-                self.learner.learn(self.features, action, reward, next_features)
+            _, reward, _, self.features = control_step(self.env, self.learner, self.features)
             self.rewards.append(reward)
-            self.features = next_features
         return time.perf_counter() - start
 
 

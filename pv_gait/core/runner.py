@@ -48,6 +48,22 @@ def make_env(task_config: TaskConfig = TaskConfig()) -> gym.Env:
     return TimeLimit(env, task_config.reset_every) if task_config.reset_every else env
 
 
+def control_step(env: gym.Env, learner: Learner, features: np.ndarray,
+                 learn: bool = True) -> tuple[int, float, dict, np.ndarray]:
+    """One step of the loop from the situation ``features``: act, execute, learn; returns (action,
+    reward, the environment's info, the next situation's features). The step that ends an episode
+    puts the robot in a new posture and is not learned from: the learner never sees its outcome,
+    so it does not learn across a reset the action did not cause."""
+    action = learner.act(features)
+    obs, r, _, truncated, info = env.step(action)
+    if truncated:
+        obs, _ = env.reset()
+    next_features = obs.view(bool)  # the env's int8 0/1 vector, seen as the learners' bools (no copy)
+    if learn and not truncated:
+        learner.learn(features, action, r, next_features)
+    return action, r, info, next_features
+
+
 def run(
     algorithm: str,
     seed: int,
@@ -76,22 +92,13 @@ def run(
     rewards = np.empty(steps)
     actions = np.empty(steps, dtype=np.int64)
     vetoes = 0
-    features = obs.view(bool)  # the env's int8 0/1 vector, seen as the learners' bools (no copy)
+    features = obs.view(bool)  # as control_step views the next ones
     start = time.perf_counter()
     for t in range(steps):
-        action = learner.act(features)
-        obs, r, _, truncated, info = env.step(action)
-        if truncated:
-            # New posture: the learner never sees this step's outcome, so it
-            # does not learn across a reset the action did not cause.
-            obs, _ = env.reset()
-        next_features = obs.view(bool)
-        if learn and not truncated:
-            learner.learn(features, action, r, next_features)
+        action, r, info, features = control_step(env, learner, features, learn)
         rewards[t] = r
         actions[t] = action
         vetoes += info["vetoed"]
-        features = next_features
         if on_progress is not None and ((t + 1) % progress_every == 0 or t + 1 == steps):
             done = t + 1
             on_progress(done, float(rewards[done - 1 - (done - 1) % progress_every : done].mean()))
