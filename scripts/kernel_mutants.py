@@ -23,12 +23,7 @@ TESTS = ["test/test_partial_rules_kernels.py", "test/test_partial_rules.py", "te
 
 #: (name, text replaced, replacement, reason it is equivalent or "").
 MUTANTS: list[tuple[str, str, str, str]] = [
-    ("held: in_use ignored", "        if in_use[s]:\n            inside = True", "        if True:\n            inside = True", ""),
-    ("held: continue for break", "                    inside = False\n                    break",
-     "                    inside = False\n                    continue",
-     "equivalent: the loop only looks on for a word that cannot make inside True again"),
-    ("held: mask bits not negated", "\n                if mask_bits[s, w] & ~situation_bits[w]:",
-     "\n                if mask_bits[s, w] & situation_bits[w]:", ""),
+    ("held: in_use ignored", "        n += in_use[s] & inside[s]\n", "        n += inside[s]\n", ""),
     ("_holds: mask bits not negated", "holds &= (mask_bits[s, w] & ~situation_bits[w]) == 0",
      "holds &= (mask_bits[s, w] & situation_bits[w]) == 0", ""),
     ("_holds: only the first word tested", "        for w in range(situation_bits.size):\n            holds &=",

@@ -23,20 +23,13 @@ from numba import njit
 @njit(cache=True)
 def held(mask_bits: np.ndarray, in_use: np.ndarray, features: np.ndarray) -> np.ndarray:
     """Slots in use whose packed feature mask (a row of ``mask_bits``) lies inside the situation
-    ``features`` (a boolean vector)."""
-    situation_bits = pack(features)
+    ``features`` (a boolean vector), as :func:`_holds` tests it."""
+    inside = _holds(mask_bits, features)
     out = np.empty(in_use.size, dtype=np.int64)
     n = 0
     for s in range(in_use.size):
-        if in_use[s]:
-            inside = True
-            for w in range(situation_bits.size):
-                if mask_bits[s, w] & ~situation_bits[w]:
-                    inside = False
-                    break
-            if inside:
-                out[n] = s
-                n += 1
+        out[n] = s
+        n += in_use[s] & inside[s]
     return out[:n]
 
 
@@ -200,11 +193,12 @@ def undominated(care: np.ndarray, val: np.ndarray, all_legs: int) -> np.ndarray:
     while (1 << bits) < 2 * n:  # at most half full: short probe runs
         bits += 1
     first = np.full(1 << bits, -1, dtype=np.int64)  # a claim index per slot, -1 for none
+    last = (1 << bits) - 1  # the table's last slot, and the mask that wraps a probe round to 0
     for k in range(n):
         if care[k] == all_legs:
             h = _table_slot(val[k], bits)
             while first[h] >= 0 and val[first[h]] != val[k]:
-                h = (h + 1) & ((1 << bits) - 1)
+                h = (h + 1) & last
             if first[h] >= 0:
                 keep[k] = False
             else:
