@@ -26,6 +26,11 @@ LEG_LEFT = (True, True, True, False, False, False)
 #: Row of each leg along the body: +1 front, 0 middle, -1 rear.
 LEG_ROW = (1, 0, -1, 1, 0, -1)
 _EPS = 1e-9
+#: The legs of each side, in LEGS order (the stability test walks each side's feet).
+_LEFT_LEGS = tuple(j for j in range(N_LEGS) if LEG_LEFT[j])
+_RIGHT_LEGS = tuple(j for j in range(N_LEGS) if not LEG_LEFT[j])
+#: leg_mask of every action, made once: the simulator asks for one at every step.
+_LEG_MASKS = tuple(tuple(bool(a >> j & 1) for j in range(N_LEGS)) for a in range(N_ACTIONS))
 
 # What a robot measures of its legs (the robot side of docs/interfaces.md).
 #: Swing joint angle (rad) at the advanced limit +X of the kinematic model.
@@ -72,7 +77,7 @@ def leg_mask(action: int) -> tuple[bool, ...]:
     """The per-leg step commands encoded in ``action`` (True = step)."""
     if not 0 <= action < N_ACTIONS:
         raise ValueError(f"action must be in [0, {N_ACTIONS}), got {action!r}")
-    return tuple(bool(action >> j & 1) for j in range(N_LEGS))
+    return _LEG_MASKS[action]
 
 
 def action_from_legs(stepping: "list[str] | tuple[str, ...] | set[str]") -> int:
@@ -103,12 +108,9 @@ def is_statically_stable(
     r are the foot abscissae on each side, and the hull has an interior only if
     both sides carry a foot. Hence the closed form below (docs/model.md).
     """
-    left: list[float] = []
-    right: list[float] = []
-    for j in range(N_LEGS):
-        if support[j]:
-            foot_x = LEG_ROW[j] * geometry.leg_pitch + positions[j]
-            (left if LEG_LEFT[j] else right).append(foot_x)
+    pitch = geometry.leg_pitch
+    left = [LEG_ROW[j] * pitch + positions[j] for j in _LEFT_LEGS if support[j]]  # foot abscissae
+    right = [LEG_ROW[j] * pitch + positions[j] for j in _RIGHT_LEGS if support[j]]
     if not left or not right:
         return False
     margin = 2.0 * geometry.stability_margin + _EPS  # the section's ends are half these sums
@@ -135,19 +137,17 @@ def transition(
     lift = leg_mask(action)
     half = geometry.half_swing
     x, air = positions, in_air
-    support = [not air[j] and not lift[j] for j in range(N_LEGS)]
+    support = [not up and not step for up, step in zip(air, lift)]
     if not is_statically_stable(support, x, geometry):
         return None
-    new_x = [half if lift[j] else x[j] for j in range(N_LEGS)]
-    supporting = [x[j] for j in range(N_LEGS) if support[j]]
+    supporting = [xj for xj, s in zip(x, support) if s]
     # Alpha-balance: one common backward move d of the supporting legs makes
     # the six positions sum to zero, within the supporting legs' limits.
-    balance = sum(new_x[j] for j in range(N_LEGS) if not support[j]) + sum(supporting)
+    # (The others end where they are, stepping legs at +X; summed in leg order.)
+    balance = sum([half if step else xj for xj, step, s in zip(x, lift, support) if not s]) + sum(supporting)
     d = balance / len(supporting)
     d = min(max(d, max(supporting) - half), min(supporting) + half)
-    for j in range(N_LEGS):
-        if support[j]:
-            new_x[j] = x[j] - d
+    new_x = [xj - d if s else half if step else xj for xj, step, s in zip(x, lift, support)]
     new_air = list(lift)
     if not is_statically_stable([not up for up in new_air], new_x, geometry):
         return None

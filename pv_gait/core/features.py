@@ -61,7 +61,7 @@ class FeatureDetector:
         positions = np.asarray(positions, dtype=float)
         if in_air.shape != (N_LEGS,) or positions.shape != (N_LEGS,):
             raise ValueError(f"expected {N_LEGS} leg states, got {in_air.shape} and {positions.shape}")
-        if not np.all(np.isfinite(positions)):
+        if not np.isfinite(positions).all():  # (the method: np.all's dispatch costs more than the test)
             raise ValueError("leg positions must be finite")
         out = self._out
         advanced = positions > 0.0
