@@ -542,11 +542,12 @@ def first_unused(in_use: np.ndarray, created: np.ndarray, wins: np.ndarray, step
     (the learner adds to them, a checkpoint is refused otherwise), cannot go below 0, where the
     argmin keeps the first slot. So the scan stops at the answer instead of reading every slot."""
     for s in range(in_use.size):
+        if wins[s] >= 1.0:  # a used rule, as nearly every slot is: tested first, it ends the slot's test
+            continue
         if _may_go(s, in_use[s], created[s], steps, n_initial, protect):
             if wins[s] == 0.0:
                 return s
-            if not wins[s] >= 1.0:
-                return -1
+            return -1  # fractional wins: the decay decides
     return -1
 
 
