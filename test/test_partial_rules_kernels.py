@@ -242,6 +242,22 @@ def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) ->
 
 
 @settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(-2, 2), st.sampled_from([0.0, 0.25, 0.5, 1.0])), max_size=30),
+       st.integers(-2, 2), st.sampled_from([0.0, 1.0, 3.5]), st.randoms(use_true_random=False))
+def test_generation_order_is_the_stable_sort_of_the_joining_keys(rules, target, spread, shuffle) -> None:
+    """The rules in the order of c |q - target| + (1 - c) spread, ties (frequent with so few
+    values) in the order they came: Python's stable sort of the keys, slots in a shuffled order."""
+    agree = list(range(100, 100 + len(rules)))
+    shuffle.shuffle(agree)
+    q = np.array([float(qq) for qq, _ in rules])
+    c = np.array([cc for _, cc in rules])
+    keys = [cc * abs(qq - target) + (1.0 - cc) * spread for qq, cc in zip(q.tolist(), c.tolist())]
+    want = [slot for _, slot in sorted(zip(keys, agree), key=lambda pair: pair[0])]
+    got = kernels.generation_order(np.array(agree, dtype=np.int64), q, c, float(target), spread)
+    assert got.tolist() == want
+
+
+@settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 15), st.integers(0, 15), st.integers(-3, 3)), min_size=1, max_size=25),
        st.sets(st.integers(0, 15), max_size=15), st.integers(0, 15))
 def test_best_action_maximises_the_winners_value_over_the_actions_not_avoided(claims, avoid, default) -> None:

@@ -710,8 +710,7 @@ class PartialRuleLearner:
         """Join pairs of agreeing rules, best-ranked first (the seed paper's order: by
         c |q - target| + (1 - c)(q_max - q_min) before the update), views and commands united;
         both agree with the executed action, so the union is consistent."""
-        spread = self.q_max - self.q_min
-        rank = agree[np.argsort(c_old * np.abs(q_old - target) + (1.0 - c_old) * spread, kind="stable")].tolist()
+        rank = kernels.generation_order(agree, q_old, c_old, target, self.q_max - self.q_min).tolist()
         created = 0
         for hi in range(1, len(rank)):
             for lo in range(hi):

@@ -319,6 +319,17 @@ def guesses(ranked: np.ndarray, u: np.ndarray, c_table: np.ndarray, i: np.ndarra
 
 
 @njit(cache=True)
+def generation_order(agree: np.ndarray, q_old: np.ndarray, c_old: np.ndarray, target: float,
+                     spread: float) -> np.ndarray:
+    """The agreeing rules ``agree`` ranked for joining: by c |q - target| + (1 - c) spread up, with
+    q and c before the update and spread = q_max - q_min; ties keep the order of ``agree``."""
+    key = np.empty(agree.size)
+    for k in range(agree.size):
+        key[k] = c_old[k] * abs(q_old[k] - target) + (1.0 - c_old[k]) * spread
+    return agree[np.argsort(key, kind="mergesort")]
+
+
+@njit(cache=True)
 def update(rules: np.ndarray, c_table: np.ndarray, q: np.ndarray, e: np.ndarray, i: np.ndarray, r: np.ndarray,
            uses: np.ndarray, seen_step: np.ndarray, seen_descend: np.ndarray, action: int, all_legs: int,
            target: float, reward: float, alpha: float, eta: int, proportional: bool,
