@@ -73,7 +73,7 @@ def test_scaling_study_smoke_writes_its_tables_and_plots(tmp_path):
 
 def test_bench_smoke_writes_the_documented_schema(tmp_path):
     out, md = tmp_path / "results.json", tmp_path / "benchmarks.md"
-    assert main(["bench", "--steps", "500", "--repeats", "1", "--ros-steps", "0", "--mujoco-steps", "20",
+    assert main(["bench", "--steps", "500", "--repeats", "1", "--warmup-steps", "50", "--ros-steps", "0", "--mujoco-steps", "20",
                  "--json", str(out), "--markdown", str(md)]) == 0
     results = json.loads(out.read_text())
     assert set(results["inprocess"]) == {"pv", "qlearning", "handcoded", "pr"}
@@ -83,6 +83,29 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
     assert "| pv |" in md.read_text() and "PR: " in md.read_text() and results["machine"]["numba"] != "not installed"
     assert results["mujoco"]["tripod gait"]["median"] > 0 and results["mujoco"]["physics_steps_per_control_step"] == 165
     assert "MuJoCo hexapod" in md.read_text()
+    assert results["warmup_steps"] == 50 and "first ran 50 untimed steps" in md.read_text()
+
+
+def test_bench_runs_every_algorithm_untimed_before_the_timed_repeats(monkeypatch):
+    """The warm-up (where a cold numba cache compiles PR's kernels) comes before every timed run,
+    on a seed of its own; the timed runs are the repeats' seeds, interleaved."""
+    from pv_gait.core import runner
+    from pv_gait.core.learners import ALGORITHMS
+    from pv_gait.tools import bench
+
+    calls = []
+
+    def recorded(alg, seed, steps, task):
+        calls.append((alg, seed, steps))
+        return runner.run(alg, seed, steps, task)
+
+    monkeypatch.setattr(bench, "run", recorded)
+    out = bench.bench_inprocess(60, 2, warmup=30)
+    assert calls == [(alg, 2, 30) for alg in ALGORITHMS] + [(alg, r, 60) for r in range(2) for alg in ALGORITHMS]
+    assert all(out[alg]["runs"] == 2 for alg in ALGORITHMS)
+    calls.clear()
+    bench.bench_inprocess(60, 1, warmup=0)
+    assert calls == [(alg, 0, 60) for alg in ALGORITHMS]
 
 
 def test_sensors_experiment_runs_pr_with_each_irrelevant_setting():

@@ -25,10 +25,15 @@ from pv_gait.ros.graph import GraphConfig, GraphRun, NodeProcess, WatchHook, ros
 from pv_gait.tools.report import cpu_description, made_on, markdown_table, source_tree
 
 
-def bench_inprocess(steps: int, repeats: int, n_irrelevant: int = 0) -> dict[str, dict[str, float]]:
-    """Median and range of steps/s of simulator + features + learner, per algorithm."""
+def bench_inprocess(steps: int, repeats: int, n_irrelevant: int = 0, warmup: int = 1000) -> dict[str, dict[str, float]]:
+    """Median and range of steps/s of simulator + features + learner, per algorithm, each after
+    an untimed run of ``warmup`` steps (seed ``repeats``): PR's kernels compile on their first call
+    when numba's cache is cold (about 7 s, a fresh checkout or an edited kernel file), which
+    would otherwise land in the first timed run."""
     rates: dict[str, list[float]] = {alg: [] for alg in ALGORITHMS}
     task = TaskConfig(n_irrelevant=n_irrelevant)
+    for alg in ALGORITHMS if warmup else ():
+        run(alg, repeats, warmup, task)
     for repeat in range(repeats):
         for alg in ALGORITHMS:  # interleaved: each repeat sees every algorithm
             result = run(alg, repeat, steps, task)
@@ -226,6 +231,7 @@ def markdown(r: dict[str, Any]) -> str:
              f"numba {m['numba']}, "
              f"ros-jazzy-rclpy {m['ros-jazzy-rclpy']}, mcap {m['mcap']}. {made_on(m)}", "",
              f"## In-process loop (simulator + features + learner), {r['steps']} steps x {r['repeats']} interleaved repeats", "",
+             f"Each algorithm first ran {r.get('warmup_steps', 0)} untimed steps (PR's kernels compile on their first call).", "",
              ]
     lines += markdown_table(("algorithm", "median steps/s", "min", "max"),
                             [(alg, *(f"{v[q]:,.0f}" for q in ("median", "min", "max"))) for alg, v in r["inprocess"].items()], "lrrr")
@@ -333,9 +339,10 @@ def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``pv-gait bench``."""
-    results: dict = {"machine": machine(), "inprocess": bench_inprocess(args.steps, args.repeats),
-                     "steps": args.steps, "repeats": args.repeats}
-    print(f"in-process loop (simulator + features + learner), {args.steps} steps x {args.repeats} repeats, interleaved:")
+    results: dict = {"machine": machine(), "inprocess": bench_inprocess(args.steps, args.repeats, warmup=args.warmup_steps),
+                     "steps": args.steps, "repeats": args.repeats, "warmup_steps": args.warmup_steps}
+    print(f"in-process loop (simulator + features + learner), {args.steps} steps x {args.repeats} repeats, interleaved, "
+          f"each algorithm after an untimed run of {args.warmup_steps} steps:")
     for alg, r in results["inprocess"].items():
         print(f"  {alg:10s} median {r['median']:>9,.0f} steps/s  (min {r['min']:,.0f}, max {r['max']:,.0f})")
     ratio = results["inprocess"]["pv"]["median"] / results["inprocess"]["qlearning"]["median"]
@@ -369,6 +376,8 @@ def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> No
     p = sub.add_parser("bench", help="measure steps/s of every algorithm in the same run")
     p.add_argument("--steps", type=positive_int, default=20000, help="steps per run (default 20000)")
     p.add_argument("--repeats", type=positive_int, default=5, help="runs per algorithm (default 5)")
+    p.add_argument("--warmup-steps", type=nonnegative_int, default=1000,
+                   help="untimed steps per algorithm before the timed runs, which compile PR's kernels (default 1000)")
     p.add_argument("--mujoco-steps", type=positive_int, default=400, help="MuJoCo control steps per run (default 400)")
     p.add_argument("--ros-steps", type=nonnegative_int, default=3000, help="steps of the ROS loop case (0: skip it; default 3000)")
     add_domain_id_argument(p, " of the ROS cases")
