@@ -32,6 +32,7 @@ EDGES = [
     (PRConfig, "horizon", [0.01], [0.0], "horizon must be > 0"),
     (PRConfig, "horizon_growth", [0.0, 2.5], [-0.01], "horizon_growth must be >= 0"),
     (PRConfig, "credit_after", [0, 30000], [-1, 5.0], "credit_after must be an integer >= 0"),
+    (PRConfig, "credit_per_slot", [0.0, 10.0], [-0.5, float("inf"), float("nan")], "credit_per_slot must be finite and >= 0"),
     (PRConfig, "late_explore", [0.0, 1.0], [-0.01, 1.01], r"late_explore must be in \[0, 1\]"),
     (PRConfig, "explore_from", [0.0, 1.0], [-0.01, 1.01], r"explore_from must be in \[0, 1\]"),
     (PRConfig, "new_rule_credit", [0.0, 2.5], [-0.01], "new_rule_credit must be >= 0"),

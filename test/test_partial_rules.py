@@ -302,7 +302,7 @@ def test_invalid_configuration_is_refused() -> None:
 @pytest.mark.parametrize("field, bad, edge", [
     ("gamma", 1.0, 0.0), ("beta", 1.0, 0.5), ("eta", 0, 1), ("delta", -1.0, 0.0), ("tau", -1, 0), ("mu", 0, 1),
     ("mu_features", -1, 0), ("protect", -1, 0), ("horizon", 0.0, 1e-9), ("horizon_growth", -0.1, 0.0),
-    ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
+    ("credit_after", -1, 0), ("credit_after", 1.5, 0), ("credit_per_slot", -0.1, 0.0), ("credit_per_slot", math.nan, 0.0), ("cover", -1, 0), ("cover", 1.5, 0), ("alpha", 1.5, 1.0),
     ("alpha", -0.1, 0.0), ("settle_rate", 1.01, 1.0), ("settle_rate", 2.0, 0.0), ("settle_window", 0, 1),
     ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
     ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0),
@@ -364,6 +364,42 @@ def test_credit_applies_only_after_credit_after_steps() -> None:
     assert learner.winner(here, 1) == bad and learner.last_win[bad] == 3
     learner.learn(here, 0, 60.0, there)  # step 5
     assert learner.last_win[bad] == 5
+
+
+@pytest.mark.parametrize("n_features, per_slot, turnover", [
+    (24, 0.0, 25000),  # off: credit_after alone
+    (24, 10.0, 15000),  # 1,500 slots
+    (30, 10.0, 18750),  # 1,875 slots: the pool grows with the features (mu_features = 24)
+    (124, 10.0, 25000),  # 7,750 slots: capped at credit_after
+    (24, 3.3335, 5000),  # rounded to the nearest step (5,000.25)
+])
+def test_credit_per_slot_sets_the_turnover_phase_from_the_pools_slots(n_features: int, per_slot: float,
+                                                                       turnover: int) -> None:
+    learner = PartialRuleLearner(n_features, 6, np.random.default_rng(0), PRConfig(credit_per_slot=per_slot))
+    assert learner.turnover_steps == turnover and learner.credit_from == turnover
+    learner.steps = turnover - 1
+    assert not learner._late()
+    learner.steps = turnover
+    assert learner._late() and learner._late(0.5)
+    learner.steps = turnover // 2 - 1
+    assert not learner._late(0.5)
+
+
+def test_credit_per_slot_starts_the_credit_of_a_learning_run_at_its_step() -> None:
+    """As test_credit_applies_only_after_credit_after_steps, with the phase set per slot: 4 slots
+    at 1.25 steps each make a turnover phase of 5 steps, below credit_after's 100."""
+    config = PRConfig(tau=0, credit_vetoes=True, credit_after=100, credit_per_slot=1.25, mu=4, mu_features=0)
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
+    assert learner.turnover_steps == 5
+    here, there = np.array([True, False]), np.array([False, True])
+    for _ in range(3):
+        learner.learn(here, 1, -50.0, there)
+    bad = learner._keys[learner._key(here, 1, 1)]
+    for step in (4, 5):
+        learner.learn(here, 0, 60.0, there)
+        assert learner.last_win[bad] == 3
+    learner.learn(here, 0, 60.0, there)  # step 6
+    assert learner.last_win[bad] == 6
 
 
 @pytest.mark.parametrize("guard_early", [False, True])

@@ -56,6 +56,7 @@ def _same(a, b) -> bool:
     ("pr", 800, {"pr_config": PRConfig(gamma=0.8, beta=0.95, eta=8, delta=20.0, tau=2, mu=900, protect=50,
                                        horizon=900.0, leg_rules=True, claim_tried=False)}),
     ("pr", 800, {"pr_config": PRConfig(forget=5, guard_early=True, new_rule_credit=0.1)}),  # idle and r learned
+    ("pr", 800, {"pr_config": PRConfig(credit_per_slot=0.5)}),  # the credit from step 750 (1,500 slots)
     ("qlearning", 800, {"q_config": QConfig(alpha=0.3, epsilon=0.2, gamma=0.8)})])
 def test_a_checkpoint_restores_every_attribute_of_the_learner(tmp_path, algorithm, steps, kwargs):
     """Every attribute -- statistics, parents, creation errors, scores, the redundancy cache,

@@ -207,8 +207,8 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     learner.recent_reward, learner.retries = float(recent), retries
     credit_from, retry_erring = meta.get("credit_from"), meta.get("retry_erring")
     _need(isinstance(credit_from, int) and not isinstance(credit_from, bool), "credit_from missing or not a step")
-    _need(retries > 0 or credit_from == config.credit_after, "credit_from moved without a renewal")
-    earliest = config.credit_after + retries * (config.retry_check + config.retry_turnover)  # a check per phase
+    _need(retries > 0 or credit_from == learner.turnover_steps, "credit_from moved without a renewal")
+    earliest = learner.turnover_steps + retries * (config.retry_check + config.retry_turnover)  # a check per phase
     _need(retries == 0 or (config.retry_check > 0 and earliest <= credit_from <= learner.steps + config.retry_turnover),
           "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
     _need(isinstance(retry_erring, (int, float)) and 0.0 <= retry_erring <= 1.0, "retry_erring missing or outside [0, 1]")

@@ -148,6 +148,12 @@ class PRConfig:
     earlier than 30,000 on every arm, each final within 0.1 of it; 20,000 loses a tripod seed at
     K = 100, 15,000 one at K = 6 and two at rate 0.9 (docs/algorithm.md, "The decision (session
     27)"; the schedule itself: "Keeping the rules that decide")."""
+    credit_per_slot: float = 0.0
+    """With a value above 0 the turnover phase lasts this many steps per rule slot, at most
+    ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots)) steps
+    (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
+    (``mu_features``) turns over for as long per slot. 0: ``credit_after`` alone (docs/algorithm.md,
+    "A turnover phase per rule slot")."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
@@ -224,6 +230,7 @@ class PRConfig:
             "horizon must be > 0": self.horizon > 0,
             "horizon_growth must be >= 0": self.horizon_growth >= 0.0,
             "credit_after must be an integer >= 0": isinstance(self.credit_after, int) and self.credit_after >= 0,
+            "credit_per_slot must be finite and >= 0": math.isfinite(self.credit_per_slot) and self.credit_per_slot >= 0.0,
             "cover must be an integer >= 0": isinstance(self.cover, int) and self.cover >= 0,
             "alpha must be in [0, 1]": 0.0 <= self.alpha <= 1.0,
             "settle_rate must be in [0, 1]": 0.0 <= self.settle_rate <= 1.0,
@@ -318,7 +325,10 @@ class PartialRuleLearner:
         self.rules_generated = 0
         self.rules_removed = 0
         self.retries = 0  # renewed turnover phases (retry_check)
-        self.credit_from = config.credit_after  # the step at which the current (or the next) credit phase starts
+        self.turnover_steps = config.credit_after  # the first turnover phase's length
+        if config.credit_per_slot > 0.0:
+            self.turnover_steps = min(config.credit_after, round(config.credit_per_slot * mu))
+        self.credit_from = self.turnover_steps  # the step at which the current (or the next) credit phase starts
         self.retry_erring = 1.0  # erring at the previous check of the credit phase (or at its start)
         self._untested_bits = pack_features(np.ones(n_features, dtype=bool))  # a new rule's support, packed
         # (Initialize) the empty rule in slot 0: it never learns and stands for "nothing known"
@@ -673,12 +683,12 @@ class PartialRuleLearner:
     @property
     def _postponed(self) -> int:
         """Steps by which the renewed turnovers moved the credit on."""
-        return self.credit_from - self.config.credit_after
+        return self.credit_from - self.turnover_steps
 
     def _late(self, fraction: float = 1.0) -> bool:
-        """Whether the turnover phase is over: ``credit_after`` steps learned (or that ``fraction`` of
+        """Whether the turnover phase is over: :attr:`turnover_steps` learned (or that ``fraction`` of
         them), moved on by the renewed turnovers, or settled (``settle_rate``)."""
-        start = fraction * self.config.credit_after + self._postponed
+        start = fraction * self.turnover_steps + self._postponed
         return self.steps >= start or self.settled_at is not None
 
     def _credit(self, rules: np.ndarray) -> None:
