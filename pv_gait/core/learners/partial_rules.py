@@ -142,18 +142,21 @@ class PRConfig:
     a rule grows confident. 12 is the number of features active in every situation of the hexapod
     without irrelevant ones (two per leg), so K = 0 is unchanged."""
     credit_after: int = 25000
-    """Steps after which the credit modes above apply; until then only the executed action's winner
-    counts (a fast turnover to find the gait first, then a memory of the vetoes that keeps it). With
-    ``forget`` and ``squared_error``, 25,000 on the tuning seeds brings the 22.5 crossing 5,000 steps
-    earlier than 30,000 on every arm, each final within 0.1 of it; 20,000 loses a tripod seed at
-    K = 100, 15,000 one at K = 6 and two at rate 0.9 (docs/algorithm.md, "The decision (session
-    27)"; the schedule itself: "Keeping the rules that decide")."""
-    credit_per_slot: float = 0.0
+    """Steps after which the credit modes above apply, at most (``credit_per_slot`` can make the phase
+    shorter); until then only the executed action's winner counts (a fast turnover to find the gait
+    first, then a memory of the vetoes that keeps it). With ``forget`` and ``squared_error``, 25,000
+    on the tuning seeds brings the 22.5 crossing 5,000 steps earlier than 30,000 on every arm, each
+    final within 0.1 of it; 20,000 loses a tripod seed at K = 100, 15,000 one at K = 6 and two at
+    rate 0.9 (docs/algorithm.md, "The decision (session 27)"; the schedule itself: "Keeping the rules
+    that decide")."""
+    credit_per_slot: float = 10.0
     """With a value above 0 the turnover phase lasts this many steps per rule slot, at most
     ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots)) steps
     (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
-    (``mu_features``) turns over for as long per slot. 0: ``credit_after`` alone (docs/algorithm.md,
-    "A turnover phase per rule slot")."""
+    (``mu_features``) turns over for as long per slot. 10 gives 15,000 steps at K = 0 (1,500
+    slots), 18,750 at K = 6 and 25,000 at K = 100: on the tuning seeds the 22.5 crossing at K = 0
+    comes at 16,100 instead of 26,100, with every arm's final within 0.13 of the fixed 25,000's
+    (docs/algorithm.md, "A turnover phase per rule slot"). 0: ``credit_after`` alone."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
