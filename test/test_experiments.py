@@ -88,20 +88,25 @@ def test_bench_smoke_writes_the_documented_schema(tmp_path):
 
 def test_bench_runs_every_algorithm_untimed_before_the_timed_repeats(monkeypatch):
     """The warm-up (where a cold numba cache compiles PR's kernels) comes before every timed run,
-    on a seed of its own; the timed runs are the repeats' seeds, interleaved."""
+    on a seed of its own, and PR's reaches its credit phase; the timed runs are the repeats' seeds,
+    interleaved, with the defaults."""
     from pv_gait.core import runner
     from pv_gait.core.learners import ALGORITHMS
     from pv_gait.tools import bench
 
-    calls = []
+    calls, credited = [], []
 
-    def recorded(alg, seed, steps, task):
+    def recorded(alg, seed, steps, task, **configs):
         calls.append((alg, seed, steps))
-        return runner.run(alg, seed, steps, task)
+        result = runner.run(alg, seed, steps, task, **configs)
+        if alg == "pr":
+            credited.append(result.learner._late())
+        return result
 
     monkeypatch.setattr(bench, "run", recorded)
     out = bench.bench_inprocess(60, 2, warmup=30)
     assert calls == [(alg, 2, 30) for alg in ALGORITHMS] + [(alg, r, 60) for r in range(2) for alg in ALGORITHMS]
+    assert credited == [True, False, False]  # the warm-up past its credit's start, 60 default steps before theirs
     assert all(out[alg]["runs"] == 2 for alg in ALGORITHMS)
     calls.clear()
     bench.bench_inprocess(60, 1, warmup=0)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from pv_gait.core.learners import ALGORITHMS
+from pv_gait.core.learners import ALGORITHMS, PRConfig
 from pv_gait.core.runner import run
 from pv_gait.core.task import TaskConfig
 from pv_gait.ros.graph import GraphConfig, GraphRun, NodeProcess, WatchHook, ros_environment
@@ -29,11 +29,13 @@ def bench_inprocess(steps: int, repeats: int, n_irrelevant: int = 0, warmup: int
     """Median and range of steps/s of simulator + features + learner, per algorithm, each after
     an untimed run of ``warmup`` steps (seed ``repeats``): PR's kernels compile on their first call
     when numba's cache is cold (about 7 s, a fresh checkout or an edited kernel file), which
-    would otherwise land in the first timed run."""
+    would otherwise land in the first timed run. PR's warm-up starts its credit halfway, so that
+    the calls of the credit phase (inside the timed runs from step 15,000 on) compile too, as
+    scripts/speed_ab.py warms its learners."""
     rates: dict[str, list[float]] = {alg: [] for alg in ALGORITHMS}
     task = TaskConfig(n_irrelevant=n_irrelevant)
     for alg in ALGORITHMS if warmup else ():
-        run(alg, repeats, warmup, task)
+        run(alg, repeats, warmup, task, pr_config=PRConfig(credit_after=warmup // 2))
     for repeat in range(repeats):
         for alg in ALGORITHMS:  # interleaved: each repeat sees every algorithm
             result = run(alg, repeat, steps, task)
