@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from pv_gait.core.learners import partial_rules_kernels as kernels
@@ -220,6 +220,10 @@ def test_greedy_never_returns_an_excluded_action_also_when_the_empty_rule_decide
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.booleans(), st.integers(0, 40), st.sampled_from([0.0, 0.0, 5e-324, 0.5, 1.0, 1.7, 3.0]),
                           st.integers(0, 40)), min_size=2, max_size=30), st.integers(0, 3))
+# A used slot with wins of exactly 1 (one use, this step) before an unused one: the scan passes it.
+# Random draws reach this case too, but not in every run (scripts/kernel_mutants.py once saw a
+# comparison > 1.0 survive the 300 examples).
+@example([(True, 0, 0.0, 0), (True, 0, 1.0, 45), (True, 0, 0.0, 0)], 0)
 def test_first_unused_is_the_slot_the_usefulness_decay_evicts(slots, protect) -> None:
     """Where it answers, the slot is np.argmin of wins exp(-age / horizon) over the evictable slots,
     as the eviction computed it; it declines (-1) exactly when no evictable slot is unused or some
