@@ -278,3 +278,32 @@ def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, e
         assert winner == ranked[int(np.argmax(q + scale * (guess - q)))]
         won[ranked.index(winner)] += 1
     assert (won[1] > 20) == (scale == 1.0), won  # the second rule wins often only with the paper's guesses
+
+
+@pytest.mark.parametrize("confident_only", [False, True])
+def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) -> None:
+    """With ``shrink_confident_only`` the late shrink q + 0.1 (g - q) applies to rules with c > 0 only;
+    the empty rule (c = 0) keeps the seed paper's guess, draw by draw. Without it every guess is
+    shrunk, and the empty rule (q 0, its draw over [-10, 30] shrunk to [-1, 3]) never beats the
+    confident rules' q 10 and 7 +- 0.8."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(5), PRConfig(tau=0, late_explore=0.1, credit_after=0,
+                                                                           shrink_confident_only=confident_only))
+    features = np.array([True, False, False])
+    slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
+    learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8
+    learner._tested_in(np.array(slots), features)
+    learner.q_min, learner.q_max = -10.0, 30.0
+    ranked = slots + [0]
+    assert learner.ranking(features).tolist() == ranked
+    c, q, e = learner.confidence(np.array(ranked)), learner.q[ranked], learner.e[ranked]
+    assert c[0] > 0.0 and c[1] > 0.0 and c[2] == 0.0
+    sizes = np.array([1.0, 1.0, 2.0])  # the empty rule claims the two actions the others leave
+    scale = np.array([0.1, 0.1, 1.0 if confident_only else 0.1])
+    won = np.zeros(len(ranked), dtype=int)
+    for _ in range(300):
+        u = copy.deepcopy(learner.rng).random((2, len(ranked))) ** (1.0 / sizes)
+        guess = c * (q + 2.0 * e * (2.0 * u[0] - 1.0)) + (1.0 - c) * (-10.0 + u[1] * 40.0)
+        winner = learner.winner(features, learner.act(features))
+        assert winner == ranked[int(np.argmax(q + scale * (guess - q)))]
+        won[ranked.index(winner)] += 1
+    assert (won[2] > 20) == confident_only, won  # the empty rule wins often only with its full draw

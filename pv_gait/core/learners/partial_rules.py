@@ -169,6 +169,12 @@ class PRConfig:
     q + late_explore (guess - q): 1 keeps the seed paper's guess, 0 acts on the winners' q alone. The
     gait is found by then and the draws mostly cost reward (tuning seeds, 50,000 steps: 24.34 against
     23.51 with 1; docs/algorithm.md, "Exploring less once the gait is found")."""
+    shrink_confident_only: bool = False
+    """Apply ``late_explore`` only to winners with confidence c > 0: a winner with c = 0 (the empty
+    rule, or a rule not yet updated) keeps the seed paper's full guess after the turnover phase too.
+    Such a winner knows nothing of the actions it claims, so shrinking its draw towards its q (0 for
+    the empty rule) only hides them: traced on tuning seed 101, a gait worth 19 whose tripod command
+    only the empty rule valued (docs/algorithm.md, "The narrow shrink (session 34)")."""
     new_rule_credit: float = 0.0
     """The usefulness a rule starts with: its creation counts as this many uses, decaying from then
     on as wins do (0: a rule never used is evicted before every used one, however long ago). 0 by
@@ -569,7 +575,10 @@ class PartialRuleLearner:
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
         if self.config.late_explore < 1.0 and self._late(self.config.explore_from):
             q = self.q[ranked]
-            guess = q + self.config.late_explore * (guess - q)
+            shrink = self.config.late_explore
+            if self.config.shrink_confident_only:
+                shrink = np.where(self.confidence(ranked) > 0.0, shrink, 1.0)
+            guess = q + shrink * (guess - q)
         return self._best(ranked, guess, claims)[0]
 
     def greedy(self, features: np.ndarray, exclude: "Collection[int]" = ()) -> int:
