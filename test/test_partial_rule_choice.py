@@ -257,10 +257,12 @@ def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, e
     steps are learned (here from the start: credit_after 0, or explore_from 0), and stays the seed
     paper's g before (a step count not reached). Two rules of q 10 and 7 with wide intervals: the
     paper's guesses make either win, the scaled ones almost always the first, draw by draw as the
-    formula says."""
+    formula says. Every guess is shrunk here, the empty rule's too (the narrow shrink off; its own
+    test is below)."""
     learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0, late_explore=0.1,
                                                                            credit_after=credit_after,
-                                                                           explore_from=explore_from))
+                                                                           explore_from=explore_from,
+                                                                           shrink_confident_only=False))
     features = np.array([True, False, False])
     slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
     learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8

@@ -169,12 +169,14 @@ class PRConfig:
     q + late_explore (guess - q): 1 keeps the seed paper's guess, 0 acts on the winners' q alone. The
     gait is found by then and the draws mostly cost reward (tuning seeds, 50,000 steps: 24.34 against
     23.51 with 1; docs/algorithm.md, "Exploring less once the gait is found")."""
-    shrink_confident_only: bool = False
+    shrink_confident_only: bool = True
     """Apply ``late_explore`` only to winners with confidence c > 0: a winner with c = 0 (the empty
     rule, or a rule not yet updated) keeps the seed paper's full guess after the turnover phase too.
     Such a winner knows nothing of the actions it claims, so shrinking its draw towards its q (0 for
     the empty rule) only hides them: traced on tuning seed 101, a gait worth 19 whose tripod command
-    only the empty rule valued (docs/algorithm.md, "The narrow shrink (session 34)")."""
+    only the empty rule valued. The default since session 35 (tuning seeds, 50,000 steps: K = 0
+    24.49 against 24.37, 20 tripod seeds each, the crossing unchanged; K = 100 23.74 against 23.78;
+    docs/algorithm.md, "The narrow shrink (session 34)")."""
     new_rule_credit: float = 0.0
     """The usefulness a rule starts with: its creation counts as this many uses, decaying from then
     on as wins do (0: a rule never used is evicted before every used one, however long ago). 0 by
