@@ -250,46 +250,12 @@ def test_the_search_goes_past_a_partial_candidate_whose_actions_are_all_taken() 
         assert learner.greedy(on, exclude={0b11}) == 0b00 and learner.greedy(on) == 0b11
 
 
-@pytest.mark.parametrize("credit_after, explore_from, scale",
-                         [(0, 1.0, 0.1), (10 ** 6, 1.0, 1.0), (10 ** 6, 0.0, 0.1), (100, 0.5, 1.0)])
-def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, explore_from, scale) -> None:
-    """With late_explore 0.1 each guess g becomes q + 0.1 (g - q) once explore_from x credit_after
-    steps are learned (here from the start: credit_after 0, or explore_from 0), and stays the seed
-    paper's g before (a step count not reached). Two rules of q 10 and 7 with wide intervals: the
-    paper's guesses make either win, the scaled ones almost always the first, draw by draw as the
-    formula says. Every guess is shrunk here, the empty rule's too (the narrow shrink off; its own
-    test is below)."""
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0, late_explore=0.1,
-                                                                           credit_after=credit_after,
-                                                                           explore_from=explore_from,
-                                                                           shrink_confident_only=False))
-    features = np.array([True, False, False])
-    slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
-    learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8
-    learner._tested_in(np.array(slots), features)
-    learner.q_min, learner.q_max = -10.0, 30.0
-    ranked = slots + [0]
-    assert learner.ranking(features).tolist() == ranked
-    c, q, e = learner.confidence(np.array(ranked)), learner.q[ranked], learner.e[ranked]
-    sizes = np.array([1.0, 1.0, 2.0])
-    won = np.zeros(len(ranked), dtype=int)
-    for _ in range(300):
-        u = copy.deepcopy(learner.rng).random((2, len(ranked))) ** (1.0 / sizes)
-        guess = c * (q + 2.0 * e * (2.0 * u[0] - 1.0)) + (1.0 - c) * (-10.0 + u[1] * 40.0)
-        winner = learner.winner(features, learner.act(features))
-        assert winner == ranked[int(np.argmax(q + scale * (guess - q)))]
-        won[ranked.index(winner)] += 1
-    assert (won[1] > 20) == (scale == 1.0), won  # the second rule wins often only with the paper's guesses
-
-
-@pytest.mark.parametrize("confident_only", [False, True])
-def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) -> None:
-    """With ``shrink_confident_only`` the late shrink q + 0.1 (g - q) applies to rules with c > 0 only;
-    the empty rule (c = 0) keeps the seed paper's guess, draw by draw. Without it every guess is
-    shrunk, and the empty rule (q 0, its draw over [-10, 30] shrunk to [-1, 3]) never beats the
-    confident rules' q 10 and 7 +- 0.8."""
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(5), PRConfig(tau=0, late_explore=0.1, credit_after=0,
-                                                                           shrink_confident_only=confident_only))
+def _wins_of_two_confident_rules(config: PRConfig, seed: int, scale: np.ndarray) -> np.ndarray:
+    """Two rules of q 10 and 7 with wide intervals (e 4, c > 0) and the empty rule, which claims the
+    two actions they leave; 300 calls of ``act``, each checked against the seed paper's guesses made
+    from the same draws and moved to q + scale (g - q), rule by rule. Returns the wins per rule, in the
+    ranking's order (the two rules, then the empty rule)."""
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(seed), config)
     features = np.array([True, False, False])
     slots = [learner._add(features.copy(), 0b11, val) for val in (0b01, 0b10)]
     learner.q[slots], learner.e[slots], learner.i[slots] = [10.0, 7.0], [4.0, 4.0], 8
@@ -299,8 +265,7 @@ def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) ->
     assert learner.ranking(features).tolist() == ranked
     c, q, e = learner.confidence(np.array(ranked)), learner.q[ranked], learner.e[ranked]
     assert c[0] > 0.0 and c[1] > 0.0 and c[2] == 0.0
-    sizes = np.array([1.0, 1.0, 2.0])  # the empty rule claims the two actions the others leave
-    scale = np.array([0.1, 0.1, 1.0 if confident_only else 0.1])
+    sizes = np.array([1.0, 1.0, 2.0])
     won = np.zeros(len(ranked), dtype=int)
     for _ in range(300):
         u = copy.deepcopy(learner.rng).random((2, len(ranked))) ** (1.0 / sizes)
@@ -308,4 +273,30 @@ def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) ->
         winner = learner.winner(features, learner.act(features))
         assert winner == ranked[int(np.argmax(q + scale * (guess - q)))]
         won[ranked.index(winner)] += 1
+    return won
+
+
+@pytest.mark.parametrize("credit_after, explore_from, scale",
+                         [(0, 1.0, 0.1), (10 ** 6, 1.0, 1.0), (10 ** 6, 0.0, 0.1), (100, 0.5, 1.0)])
+def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, explore_from, scale) -> None:
+    """With late_explore 0.1 each guess g becomes q + 0.1 (g - q) once explore_from x credit_after
+    steps are learned (here from the start: credit_after 0, or explore_from 0), and stays the seed
+    paper's g before (a step count not reached). Two rules of q 10 and 7 with wide intervals: the
+    paper's guesses make either win, the scaled ones almost always the first, draw by draw as the
+    formula says. Every guess is shrunk here, the empty rule's too (the narrow shrink off; its own
+    test is below)."""
+    config = PRConfig(tau=0, late_explore=0.1, credit_after=credit_after, explore_from=explore_from,
+                      shrink_confident_only=False)
+    won = _wins_of_two_confident_rules(config, 3, np.full(3, scale))
+    assert (won[1] > 20) == (scale == 1.0), won  # the second rule wins often only with the paper's guesses
+
+
+@pytest.mark.parametrize("confident_only", [False, True])
+def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) -> None:
+    """With ``shrink_confident_only`` the late shrink q + 0.1 (g - q) applies to rules with c > 0 only;
+    the empty rule (c = 0) keeps the seed paper's guess, draw by draw. Without it every guess is
+    shrunk, and the empty rule (q 0, its draw over [-10, 30] shrunk to [-1, 3]) never beats the
+    confident rules' q 10 and 7 +- 0.8."""
+    config = PRConfig(tau=0, late_explore=0.1, credit_after=0, shrink_confident_only=confident_only)
+    won = _wins_of_two_confident_rules(config, 5, np.array([0.1, 0.1, 1.0 if confident_only else 0.1]))
     assert (won[2] > 20) == confident_only, won  # the empty rule wins often only with its full draw
