@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +49,10 @@ def test_compare_refuses_unknown_peers_and_bad_budgets(tmp_path, capsys):
 
 @pytest.mark.skipif(MISSING is not None, reason=f"peer adapters not tested: {MISSING}")
 @pytest.mark.parametrize("peer", PEERS)
-def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer):
+def test_each_peer_adapter_runs_on_the_environment_with_a_tiny_budget(peer, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     result = run_peer(peer, {}, seed=0, k=2, steps=300)
+    assert not list(tmp_path.glob("SB3-*"))  # no log directory left behind (SB3's default logger makes one)
     assert result.rewards.shape == (300,) and np.all(np.isfinite(result.rewards))
     assert set(np.unique(result.rewards)) - {-50.0} and result.rewards.min() >= -50.0  # real env rewards
     assert result.memory["values"] > 0 and result.seconds > 0

@@ -130,6 +130,7 @@ def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> Pe
     pin_cpu_path()
     import torch
     from stable_baselines3 import DQN, PPO
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(1)  # one core per run; runs go in parallel
     log = RewardLog(make_env(TaskConfig(n_irrelevant=k)), steps)
@@ -141,6 +142,8 @@ def _sb3(name: str, params: dict[str, Any], seed: int, k: int, steps: int) -> Pe
     if name == "dqn":
         params.setdefault("buffer_size", DQN_BUFFER)
     model = cls("MlpPolicy", log, seed=seed, device="cpu", verbose=0, **params)
+    # A logger with no outputs: SB3's default one makes a directory under /tmp for every run.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
     seconds = time.perf_counter() - start
