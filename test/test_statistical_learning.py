@@ -22,7 +22,9 @@ variant 19.31, of beta 0.5). Its greedy policy scores 24.75 with the loop guard 
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+from concurrent.futures import ProcessPoolExecutor
 from typing import Callable
 
 import numpy as np
@@ -36,15 +38,26 @@ STEPS = 8000
 PR_STEPS = 40000
 
 
+def _run(algorithm: str, seed: int) -> RunResult:
+    return run(algorithm, seed, PR_STEPS if algorithm == "pr" else STEPS)
+
+
 @pytest.fixture(scope="module")
 def trained() -> Callable[[str, int], RunResult]:
     """The runs, shared by the tests of this module. A fixture, not a module-level cache: mutation
-    testing forks each mutant from a process that ran the suite, and would inherit the cache."""
+    testing forks each mutant from a process that ran the suite, and would inherit the cache.
+
+    pr's four 40,000-step runs (some 40 s in one process) are made at its first request on both
+    cores, in spawned workers: a run is a function of its seed alone, so where it runs changes no
+    bit, and spawning (not forking) keeps the suite's DDS threads out of the workers."""
     runs: dict[tuple[str, int], RunResult] = {}
 
     def get(algorithm: str, seed: int) -> RunResult:
+        if algorithm == "pr" and (algorithm, seed) not in runs:
+            with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+                runs.update(zip([("pr", s) for s in SEEDS], pool.map(_run, ["pr"] * len(SEEDS), SEEDS)))
         if (algorithm, seed) not in runs:
-            runs[algorithm, seed] = run(algorithm, seed, PR_STEPS if algorithm == "pr" else STEPS)
+            runs[algorithm, seed] = _run(algorithm, seed)
         return runs[algorithm, seed]
     return get
 
