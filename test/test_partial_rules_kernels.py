@@ -279,3 +279,19 @@ def test_best_action_maximises_the_winners_value_over_the_actions_not_avoided(cl
     winner = {a: kernels.first_claim(care, val, a) for a in allowed}
     assert action in allowed and winner[action] == k
     assert values[k] == max(values[winner[a]] for a in allowed)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2 ** 32), st.floats(1.0, 1e5))
+def test_decay_and_max_of_draws_are_the_c_librarys_exp_and_pow(seed, horizon) -> None:
+    """Elementwise to the bit math.exp and math.pow (the C library's), whatever loops numpy's own
+    exp and pow take on this CPU (test_same_on_every_host.py)."""
+    rng = np.random.default_rng(seed)
+    age = rng.integers(0, 200_000, 2_000)
+    assert kernels.decay(age, horizon).tolist() == [math.exp(-a / horizon) for a in age.tolist()]
+    assert kernels.decay(age.astype(float), horizon).tolist() == [math.exp(-a / horizon) for a in age.tolist()]
+    u = rng.random((2, 500))
+    sizes = np.exp2(rng.integers(0, 8, 500)).astype(float)
+    expected = [[math.pow(x, 1.0 / s) if s > 1.0 else x for x, s in zip(row, sizes.tolist())] for row in u.tolist()]
+    kernels.max_of_draws(u, sizes)
+    assert u.tolist() == expected

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -37,6 +39,16 @@ def test_confidence_function_is_sigmoid_like_increasing_and_reaches_beta_at_eta(
     assert increments.argmax() in (4, 5)  # steepest in the middle: sigmoid-like
     fig1 = confidence_table(0.8, 7)  # the paper's Figure 1
     assert fig1[7] == pytest.approx(0.8) and np.all(fig1 <= 0.8)
+
+
+@pytest.mark.parametrize("beta", [0.5, 0.8, 0.9, 0.95, 0.99])
+def test_confidence_table_is_the_smoothstep_by_the_c_librarys_pow(beta):
+    """To the bit min(beta, beta (3u^2 - 2u^3)) with u^2 = u * u and u^3 by math.pow, whatever
+    loops numpy's own pow takes on this CPU (test_same_on_every_host.py)."""
+    for eta in range(1, 40):
+        u = [k / eta for k in range(eta + 1)]
+        expected = [min(beta, beta * (3 * (x * x) - 2 * math.pow(x, 3.0))) for x in u]
+        assert confidence_table(beta, eta).tolist() == expected
 
 
 # -- winner and action selection ------------------------------------------------

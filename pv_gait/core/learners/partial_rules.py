@@ -448,7 +448,7 @@ class PartialRuleLearner:
                                            self.config.protect)
             if slots.size == 0:
                 return -1
-            useful = self.wins[slots] * np.exp(-age / horizon)
+            useful = self.wins[slots] * kernels.decay(age, horizon)
             slot = int(slots[np.argmin(useful)])
         del self._keys[self._slot_keys[slot]]
         self._slot_keys[slot] = None
@@ -573,7 +573,7 @@ class PartialRuleLearner:
         sizes = self._claim_sizes(claims[0])
         u = self.rng.random((2, ranked.size))
         # Nearly every claim is one action, whose u^(1/1) is u itself (pow(x, 1) is exact): raise the others only.
-        np.power(u, 1.0 / sizes, out=u, where=sizes > 1.0)
+        kernels.max_of_draws(u, sizes)
         guess = kernels.guesses(ranked, u, self._c_table, self.i, self.q, self.e, self.q_min, self.q_max)
         if self.config.late_explore < 1.0 and self._late(self.config.explore_from):
             q = self.q[ranked]
@@ -709,7 +709,7 @@ class PartialRuleLearner:
         """Count this step as a use of ``rules``: their decayed usefulness gains 1, once per step
         (with ``leg_rules`` a rule can both decide an action and correct the winner)."""
         rules = rules[self.last_win[rules] < self.steps]
-        decay = np.exp(-(self.steps - self.last_win[rules]) / self._horizon())
+        decay = kernels.decay(self.steps - self.last_win[rules], self._horizon())
         self.wins[rules] = self.wins[rules] * decay + 1.0
         self.last_win[rules] = self.steps
 

@@ -5,9 +5,11 @@ as numpy calls on arrays of the rule slots that cost some 600 us a step, most of
 the calls, not the arithmetic (docs/benchmarks.md). These loops, compiled by numba, do the same
 work in one call each. They compute exactly what the numpy expressions they replace computed (the
 same IEEE operations in the same order, no fast-math, stable sorts with the same keys), so a run
-is the same to the bit; ``test_partial_rules_kernels.py`` pins reward sums made before them. Everything
-that draws random numbers or calls ``exp`` stays in numpy (numpy's vectorised ``exp`` is not
-libm's to the last bit).
+is the same to the bit; ``test_partial_rules_kernels.py`` pins reward sums made before them. The
+random draws stay in numpy. ``exp`` and ``pow`` are the C library's (:func:`decay`,
+:func:`max_of_draws`), not numpy's: on a CPU with AVX-512 numpy takes SIMD loops of its own for
+them, which differ from libm's in the last bit for some 5% of arguments (on AVX2 numpy calls
+libm), and a run would then depend on the host it ran on.
 
 Compiled functions are cached next to this file (``cache=True``) after their first call.
 """
@@ -292,8 +294,7 @@ def _may_go(s: int, used: bool, created: float, steps: int, n_initial: int, prot
 @njit(cache=True)
 def evictable(in_use: np.ndarray, created: np.ndarray, last_win: np.ndarray, steps: int, n_initial: int,
               protect: int) -> tuple[np.ndarray, np.ndarray]:
-    """(slots, steps since their last win) of the rules that may be evicted (:func:`_may_go`). The
-    decay exp(-age / horizon) is left to numpy (see above)."""
+    """(slots, steps since their last win) of the rules that may be evicted (:func:`_may_go`)."""
     slots = np.empty(in_use.size, dtype=np.int64)
     age = np.empty(in_use.size)
     n = 0
@@ -302,6 +303,25 @@ def evictable(in_use: np.ndarray, created: np.ndarray, last_win: np.ndarray, ste
             slots[n], age[n] = s, steps - last_win[s]
             n += 1
     return slots[:n], age[:n]
+
+
+@njit(cache=True)
+def decay(age: np.ndarray, horizon: float) -> np.ndarray:
+    """exp(-age / horizon) for each age, by the C library's exp (as :func:`math.exp`; see above)."""
+    out = np.empty(age.size)
+    for k in range(age.size):
+        out[k] = math.exp(-age[k] / horizon)
+    return out
+
+
+@njit(cache=True)
+def max_of_draws(u: np.ndarray, sizes: np.ndarray) -> None:
+    """Raise each column k of the uniform draws ``u`` (rows x rules) to 1 / sizes[k] in place where
+    sizes[k] > 1: the largest of sizes[k] uniform draws (C library pow, as :func:`math.pow`)."""
+    for k in range(sizes.size):
+        if sizes[k] > 1.0:
+            for row in range(u.shape[0]):
+                u[row, k] = u[row, k] ** (1.0 / sizes[k])
 
 
 @njit(cache=True)

@@ -77,7 +77,11 @@ def confidence_table(beta: float, eta: int) -> np.ndarray:
     that is ever needed.
     """
     u = np.arange(eta + 1) / eta
-    return np.minimum(beta, beta * (3 * u**2 - 2 * u**3))
+    # u^3 by the C library's pow, not numpy's: on a CPU with AVX-512 numpy's own SIMD pow differs
+    # from libm's in the last bit for a few entries (on AVX2 numpy calls libm), and the table, and
+    # every run, would depend on the host. u^2 is u * u on every path.
+    cube = np.array([math.pow(x, 3.0) for x in u])
+    return np.minimum(beta, beta * (3 * u**2 - 2 * cube))
 
 
 def interval_similarity(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
