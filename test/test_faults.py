@@ -99,6 +99,41 @@ def test_the_bag_claim_forgives_only_the_steps_older_than_what_a_late_recorder_i
     assert not _handover(campaign, {kill + 1}, [(kill, None)])[0]  # its next part unreadable
 
 
+def test_the_hand_over_is_dated_by_the_robots_clock_in_the_new_part_not_by_a_lagging_watcher(tmp_path):
+    """The new part's first /clock (volatile: never handed over) is the robot's step when the
+    recorder matched it. A watcher 108 steps behind the robot (CI, 2026-12-25) would date a
+    complete hand-over 108 steps early and call the oldest steps of the downtime lost."""
+    from rclpy.serialization import serialize_message
+
+    from pv_gait.ros import contract
+    from pv_gait.ros.bag.rosbag import BagWriter, qos_profiles_yaml
+    from pv_gait.tools.faults import HANDOVER_SLACK, Campaign, _handover
+
+    depth, t0, kill, lag = contract.STEP_QOS.depth, 1_000_000_000_000, 3000, 108
+    campaign = Campaign(inject_at=0, kill_steps=[(kill, "recorder")], repeats=1)
+    campaign.timeline = [(t0 + ms * 1_000_000, kill + ms // 4 - lag) for ms in range(0, 10_000, 10)]
+    back = kill + 6000 // 4  # the robot's step 6 s after the kill, when the recorder matched
+    oldest = back - depth + 1
+    parts = {}
+    for name, with_clock in (("clock", True), ("no_clock", False)):
+        writer = BagWriter(tmp_path / name)
+        if with_clock:
+            writer.add_topic(contract.CLOCK, "rosgraph_msgs/msg/Clock", qos_profiles_yaml([]))
+            writer.write(contract.CLOCK, serialize_message(contract.clock_msg(back)), t0 + 6_000_000_000)
+        writer.add_topic(contract.ODOMETRY, "nav_msgs/msg/Odometry", qos_profiles_yaml([]))
+        for k in range(oldest, back + 100):
+            writer.write(contract.ODOMETRY, serialize_message(contract.odometry_msg(k, 0.0)), t0 + 6_000_000_000 + k)
+        writer.close()
+        parts[name] = [(kill, tmp_path / name)]
+    downtime = set(range(kill - 18, oldest))  # the unwritten backlog and the steps beyond the history
+
+    ok, line = _handover(campaign, downtime, parts["clock"])
+    assert ok and f"received again at step {back} (its first /clock)" in line and f"from {oldest}" in line
+    assert not _handover(campaign, {oldest + HANDOVER_SLACK}, parts["clock"])[0]  # handed over, yet missing
+    ok, line = _handover(campaign, downtime, parts["no_clock"])  # the fallback dates it by the lagging watcher
+    assert not ok and f"received again at step {back - lag} (the watcher's step" in line
+
+
 def test_ros_soak_samples_every_node_and_reports_flat_memory(tmp_path):
     proc = _pv_gait(["soak", "--ros", "--steps", "1200", "--chunk", "300", "--runs-dir", str(tmp_path / "runs")],
                     tmp_path, 240)

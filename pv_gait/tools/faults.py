@@ -53,8 +53,9 @@ KILL_ORDER = ("learner", "hexapod_sim", "feature_detector", "recorder", "learner
 #: the bag without the learner's answer). The restarted robot starts a new episode, so k
 #: cannot come back.
 IN_FLIGHT = {"hexapod_sim": 1}
-#: Steps the watcher's timeline may lag behind the robot when the restarted recorder receives
-#: its first message (the watcher hears each step a little after the recorder; 10 ms samples).
+#: Steps by which the matching of a restarted recorder's odometry reader may precede that of
+#: its /clock reader, which dates the hand-over (see _handover); without a /clock, by which the
+#: watcher's timeline may lag the robot (it hears each step a little after the recorder).
 HANDOVER_SLACK = 50
 #: Steps before its kill that a recorder may not have written yet: its open chunk (some 26 steps
 #: of 64 KiB) and the messages DDS had received but Python had not taken (some 2 s of lockstep).
@@ -360,12 +361,20 @@ def _handover(campaign: Campaign, missing: set[int], starts: list[tuple[int, "Pa
 
     ``starts``: for each restart of the recorder (after its kill, or in a heal), the watcher's
     step when it stopped and the readable bag part it was started again on. A restarted
-    recorder is handed the last ``STEP_QOS.depth`` steps published before its reader matched,
-    which is when it received its first message. Lockstep runs some 250 steps/s and a recorder
-    restart takes seconds, so on a loaded machine it may come back more than ``depth`` steps
-    after its kill: then the oldest steps of its downtime are beyond the history (seen in CI,
-    2026-12-20: 368 steps). Those may be missing, and what it had not yet written when it was
-    killed (``BACKLOG_SLACK``); nothing else. ``HANDOVER_SLACK`` covers the watcher's lag."""
+    recorder is handed the last ``STEP_QOS.depth`` steps published before its reader matched.
+    Lockstep runs some 250 steps/s and a recorder restart takes seconds, so on a loaded machine
+    it may come back more than ``depth`` steps after its kill: then the oldest steps of its
+    downtime are beyond the history (seen in CI, 2026-12-20: 368 steps). Those may be missing,
+    and what it had not yet written when it was killed (``BACKLOG_SLACK``); nothing else.
+
+    The step at which it matched is read from the part itself: its first /clock message, which
+    is volatile (never handed over), so it is the robot's step when the recorder began to hear
+    the robot's node. The watcher's step at that message's receive time is only a fallback: a
+    loaded watcher lags the robot (by 108 steps in CI, 2026-12-25, which made a complete
+    hand-over look short). ``HANDOVER_SLACK`` covers the gap between the matching of the
+    robot's /clock and odometry writers (or the watcher's lag, in the fallback)."""
+    from rclpy.serialization import deserialize_message
+
     from pv_gait.ros import contract
     from pv_gait.ros.bag.rosbag import read_messages
 
@@ -373,13 +382,22 @@ def _handover(campaign: Campaign, missing: set[int], starts: list[tuple[int, "Pa
     windows, told = [], []
     for down, part in starts:
         first = next(iter(read_messages(part, {contract.ODOMETRY})), None) if part is not None else None
-        back = None if first is None else campaign.step_at(first.log_time_ns)
-        if back is None:
+        if first is None:
             told.append(f"the recorder stopped at step {down} and its next part holds no odometry")
             continue
+        clock = next(iter(read_messages(part, {contract.CLOCK})), None)
+        if clock is not None:
+            back = contract.stamp_step(deserialize_message(clock.data, contract.TOPIC_TYPES[contract.CLOCK]).clock)
+            source = "its first /clock"
+        else:
+            back = campaign.step_at(first.log_time_ns)
+            source = "the watcher's step at its first odometry"
+        if back is None:
+            told.append(f"the recorder stopped at step {down} and its next part came before the watcher's timeline")
+            continue
         windows.append((down - BACKLOG_SLACK, back - depth + 1 + HANDOVER_SLACK))
-        told.append(f"the recorder stopped at step {down}, received again at step {back} and was handed the last "
-                    f"{depth} steps, from {back - depth + 1}")
+        told.append(f"the recorder stopped at step {down}, received again at step {back} ({source}) and was handed "
+                    f"the last {depth} steps, from {back - depth + 1}")
     restarts = "; ".join(told) or "the recorder was never restarted"
     if not missing:
         return True, f" (every step: {restarts})"
