@@ -115,11 +115,15 @@ def test_the_hand_over_is_dated_by_the_robots_clock_in_the_new_part_not_by_a_lag
     back = kill + 6000 // 4  # the robot's step 6 s after the kill, when the recorder matched
     oldest = back - depth + 1
     parts = {}
-    for name, with_clock in (("clock", True), ("no_clock", False)):
+    off_grid = contract.clock_msg(back)
+    off_grid.clock.nanosec += 5
+    clocks = {"clock": serialize_message(contract.clock_msg(back)), "no_clock": None,
+              "off_grid": serialize_message(off_grid), "not_a_clock": b"\x00\x01"}
+    for name, clock in clocks.items():
         writer = BagWriter(tmp_path / name)
-        if with_clock:
+        if clock is not None:
             writer.add_topic(contract.CLOCK, "rosgraph_msgs/msg/Clock", qos_profiles_yaml([]))
-            writer.write(contract.CLOCK, serialize_message(contract.clock_msg(back)), t0 + 6_000_000_000)
+            writer.write(contract.CLOCK, clock, t0 + 6_000_000_000)
         writer.add_topic(contract.ODOMETRY, "nav_msgs/msg/Odometry", qos_profiles_yaml([]))
         for k in range(oldest, back + 100):
             writer.write(contract.ODOMETRY, serialize_message(contract.odometry_msg(k, 0.0)), t0 + 6_000_000_000 + k)
@@ -130,8 +134,9 @@ def test_the_hand_over_is_dated_by_the_robots_clock_in_the_new_part_not_by_a_lag
     ok, line = _handover(campaign, downtime, parts["clock"])
     assert ok and f"received again at step {back} (its first /clock)" in line and f"from {oldest}" in line
     assert not _handover(campaign, {oldest + HANDOVER_SLACK}, parts["clock"])[0]  # handed over, yet missing
-    ok, line = _handover(campaign, downtime, parts["no_clock"])  # the fallback dates it by the lagging watcher
-    assert not ok and f"received again at step {back - lag} (the watcher's step" in line
+    for name in ("no_clock", "off_grid", "not_a_clock"):  # the fallback dates it by the lagging watcher
+        ok, line = _handover(campaign, downtime, parts[name])
+        assert not ok and f"received again at step {back - lag} (the watcher's step" in line, name
 
 
 def test_ros_soak_samples_every_node_and_reports_flat_memory(tmp_path):

@@ -386,12 +386,14 @@ def _handover(campaign: Campaign, missing: set[int], starts: list[tuple[int, "Pa
             told.append(f"the recorder stopped at step {down} and its next part holds no odometry")
             continue
         clock = next(iter(read_messages(part, {contract.CLOCK})), None)
+        back, source = None, "its first /clock"
         if clock is not None:
-            back = contract.stamp_step(deserialize_message(clock.data, contract.TOPIC_TYPES[contract.CLOCK]).clock)
-            source = "its first /clock"
-        else:
-            back = campaign.step_at(first.log_time_ns)
-            source = "the watcher's step at its first odometry"
+            try:
+                back = contract.stamp_step(deserialize_message(clock.data, contract.TOPIC_TYPES[contract.CLOCK]).clock)
+            except (contract.ContractError, RuntimeError, TypeError, ValueError):
+                pass  # a /clock off the step grid, or not a Clock, dates nothing
+        if back is None:
+            back, source = campaign.step_at(first.log_time_ns), "the watcher's step at its first odometry"
         if back is None:
             told.append(f"the recorder stopped at step {down} and its next part came before the watcher's timeline")
             continue
