@@ -5,11 +5,13 @@ from the C library's in the last bit for some 5% of arguments; on AVX2 it calls 
 learners take exp and pow from the C library (docs/algorithm.md, "Runs the same on every host"), so
 the same seed gives the same learner, to the bit, whichever loops numpy may use. The test runs the
 learners again in a child process in which numpy may not use its AVX-512 loops
-(``NPY_DISABLE_CPU_FEATURES``) and compares every array of their state. On a host without AVX-512
-both processes take the same path and the test checks only that the run is reproducible.
+(``NPY_DISABLE_CPU_FEATURES``) and compares their whole state, as a checkpoint holds it. On a host
+without AVX-512 both processes take the same path and the test checks only that the run is
+reproducible.
 """
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -17,6 +19,7 @@ import sys
 import numpy as np
 
 from pv_gait.core.learners.partial_rules import PRConfig
+from pv_gait.core.persistence import learner_state
 from pv_gait.core.runner import run
 
 # (algorithm, seed, steps, pr_config): the confidence table's differing entries act on both
@@ -28,12 +31,12 @@ NO_AVX512 = "X86_V4 AVX512_ICL AVX512_SPR AVX512_SKX"
 
 
 def state_digest(algorithm: str, seed: int, steps: int, pr_config: PRConfig) -> str:
-    """sha256 over every numpy array of the learner after the run, in attribute order."""
-    learner = run(algorithm, seed, steps, pr_config=pr_config).learner
-    digest = hashlib.sha256()
-    for name, value in sorted(vars(learner).items()):
-        if isinstance(value, np.ndarray) and value.dtype != object:
-            digest.update(name.encode() + np.ascontiguousarray(value).tobytes())
+    """sha256 of the learner's whole state after the run, as a checkpoint holds it
+    (:func:`~pv_gait.core.persistence.learner_state`: its scalars, generator and arrays)."""
+    meta, arrays = learner_state(run(algorithm, seed, steps, pr_config=pr_config).learner)
+    digest = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())  # floats by repr: to the bit
+    for name in sorted(arrays):
+        digest.update(name.encode() + np.ascontiguousarray(arrays[name]).tobytes())
     return digest.hexdigest()
 
 
