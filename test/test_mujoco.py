@@ -13,6 +13,7 @@ from ros_harness import RosHarness
 from hexapod_sim.model import LEGS, TRIPOD_A, TRIPOD_B, action_from_legs
 from hexapod_sim.mujoco_model import MujocoHexapod, PhysicsConfig
 from hexapod_sim.mujoco_node import HexapodMujocoNode
+from pv_gait.core.steplog import StepLog
 from pv_gait.ros import contract
 
 pytestmark = pytest.mark.ros  # DDS traffic or node processes: not in `make test-fast`
@@ -195,3 +196,46 @@ def test_physics_experiment_runs_both_robots_and_the_transfer_through_ros(tmp_pa
     assert (tmp_path / "out" / "hexapod_mujoco_seed0" / "analysis" / "gait.png").stat().st_size > 0
     snap = report["runs"][1]["snapshot"]  # rendered where offscreen GL (EGL) exists, else the reason
     assert snap.endswith("snapshot.png") or snap.startswith("not rendered: ")
+
+
+def _recorded_run(seed: int, steps: int, reset_every: int) -> StepLog:
+    """A StepLog as the graph's watcher fills it, from the MuJoCo robot stepped in process with
+    random commands and the reset protocol (a new posture every ``reset_every`` steps)."""
+    from pv_gait.core.seeding import spawn_rngs
+
+    r = MujocoHexapod(spawn_rngs(seed)["robot"])
+    log = StepLog()
+    log.add_stability(0, False, True)
+    for k, action in enumerate(np.random.default_rng(seed + 100).integers(64, size=steps).tolist()):
+        result = r.step(action)
+        log.add_command(k, action)
+        start = (k + 1) % reset_every == 0
+        log.add_stability(k + 1, result.vetoed, start or result.fell)
+        if start and not result.fell:
+            r.reset()
+    return log
+
+
+def test_the_benchmark_replays_a_runs_own_commands_on_the_physics_and_refuses_other_work():
+    """`pv-gait bench`'s yardstick for the MuJoCo loop (issue 16: >= 0.8 of the physics' own
+    rate): the run's commands replayed in process from its seed, checked step by step by the
+    vetoes; another seed, a dropped episode start or a changed veto is not the run's work."""
+    from pv_gait.tools.bench import physics_of_the_run
+
+    log = _recorded_run(5, 24, 8)
+    vetoes = [log.vetoed[k] for k in range(1, 25)]
+    assert any(vetoes) and not all(vetoes)  # both kinds of step, so that the check compares something
+    assert physics_of_the_run(log, 5, 4, 24) > 0
+    with pytest.raises(RuntimeError, match="not the run's work"):
+        physics_of_the_run(log, 6, 4, 24)  # other postures
+    no_reset = _recorded_run(5, 24, 8)
+    no_reset.episode_start[8] = False  # the posture the run renewed at step 8 is kept: other vetoes after it
+    with pytest.raises(RuntimeError, match="not the run's work"):
+        physics_of_the_run(no_reset, 5, 4, 24)
+    changed = _recorded_run(5, 24, 8)
+    changed.vetoed[20] = not changed.vetoed[20]
+    with pytest.raises(RuntimeError, match="of step 19 was"):
+        physics_of_the_run(changed, 5, 4, 24)
+    del changed.actions[3]
+    with pytest.raises(RuntimeError, match="lacks the command or the stability report of 1 of steps 0-23 .the first: step 3"):
+        physics_of_the_run(changed, 5, 4, 24)

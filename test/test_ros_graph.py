@@ -341,11 +341,19 @@ def test_the_ros_benchmark_pairs_every_case_with_its_own_ping_pong(monkeypatch):
     from pv_gait.tools import bench
 
     monkeypatch.setattr(bench, "ROS_CASES", {"handcoded": {"algorithm": "handcoded"},
-                                             "handcoded_composed": {"algorithm": "handcoded", "composed": True}})
+                                             "handcoded_composed": {"algorithm": "handcoded", "composed": True},
+                                             "pv_mujoco_composed": {"algorithm": "pv", "robot": "hexapod_mujoco",
+                                                                    "composed": True}})
     out = bench.bench_ros(300, int(os.environ["ROS_DOMAIN_ID"]))
     loops = out["ros_loop"]
-    assert set(loops) == {"handcoded", "handcoded_composed"}
-    assert len(out["ros_pingpong"]["all_round_trips_per_s"]) == 2
+    assert set(loops) == {"handcoded", "handcoded_composed", "pv_mujoco_composed"}
+    assert len(out["ros_pingpong"]["all_round_trips_per_s"]) == 3
+    # The MuJoCo loop's yardstick: its own commands replayed on the physics alone, every veto as
+    # in the graph (physics_of_the_run raises otherwise); a learner from scratch, so both kinds of step
+    mj = loops["pv_mujoco_composed"]
+    assert mj["ratio_to_physics"] == pytest.approx(mj["steps_per_s"] / mj["physics_alone_steps_per_s"])
+    assert 0.0 < mj["vetoed_share"] < 1.0
+    assert "ratio_to_physics" not in loops["handcoded_composed"]
     for case, r in loops.items():
         assert r["steps"] >= 150 and 0 < r["p50_ms"] <= r["p99_ms"]
         assert r["ratio_to_pingpong"] == pytest.approx(r["steps_per_s"] / r["pingpong_round_trips_per_s"])
@@ -360,6 +368,7 @@ def test_the_ros_benchmark_pairs_every_case_with_its_own_ping_pong(monkeypatch):
     md = bench.markdown({"machine": bench.machine(), "inprocess": {}, "steps": 1, "repeats": 1, "pv_over_qlearning": 0.0,
                          "pv_phases_us": {}, "memory_values": {}, **out})
     assert "| handcoded_composed | lean |" in md
+    assert f"pv_mujoco_composed: {mj['steps_per_s']:,.0f} steps/s against" in md
 
 
 def test_the_readme_three_terminal_example_runs_as_written(tmp_path):

@@ -20,6 +20,7 @@ import numpy as np
 
 from pv_gait.core.learners import ALGORITHMS, PRConfig
 from pv_gait.core.runner import run
+from pv_gait.core.steplog import StepLog
 from pv_gait.core.task import TaskConfig
 from pv_gait.ros.graph import GraphConfig, GraphRun, NodeProcess, WatchHook, ros_environment
 from pv_gait.tools.report import cpu_description, made_on, markdown_table, source_tree
@@ -129,9 +130,48 @@ def bench_ros_loop(steps: int, algorithm: str, domain_id: "int | None", log_dir:
     if times.size < steps // 2:
         raise RuntimeError(f"only {times.size} steps arrived; logs in {log_dir}")
     gaps = np.diff(times)
-    return {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
-            "peak_rss_mb": rss, "cpu_us_per_step": cpu_us, "recording": record, "robot": robot,
-            "composed": composed, **({"intra_process": intra_process} if composed else {})}
+    out = {"steps": int(gaps.size), "steps_per_s": float(gaps.size / (times[-1] - times[0])), **_quantiles(gaps),
+           "peak_rss_mb": rss, "cpu_us_per_step": cpu_us, "recording": record, "robot": robot,
+           "composed": composed, **({"intra_process": intra_process} if composed else {})}
+    if robot == "hexapod_mujoco":  # the yardstick of issue 16's target: the physics' own rate on this run's work
+        # median of three replays right after the run: the yardstick is measured as the ping-pong is, next to its case
+        alone = float(np.median([physics_of_the_run(graph.log, config.seed, warmup, warmup + steps) for _ in range(3)]))
+        vetoed = [graph.log.vetoed[k + 1] for k in range(warmup, warmup + steps)]
+        out.update(physics_alone_steps_per_s=alone, ratio_to_physics=out["steps_per_s"] / alone,
+                   vetoed_share=float(np.mean(vetoed)))
+    return out
+
+
+def physics_of_the_run(log: StepLog, seed: int, start: int, stop: int) -> float:
+    """Control steps/s of the MuJoCo hexapod alone (in process, no ROS) executing commands
+    ``start`` to ``stop - 1`` of a graph run that ``log`` recorded: the same robot seed, the
+    recorded command of every step from the first, the posture renewed where the run started an
+    episode. Every step's veto must equal the run's (the check that this is the run's work: the
+    postures, and so the vetoes, follow from the seed and the commands); RuntimeError otherwise.
+
+    The commands of a learner's run are not random ones: a vetoed command holds the pose (one
+    call into the physics), an executed one is a timed motion (33 calls, one per control
+    period), so the rate of random commands says little of a loop whose learner walks."""
+    from hexapod_sim.mujoco_model import MujocoHexapod
+    from pv_gait.core.seeding import spawn_rngs
+
+    missing = [k for k in range(stop) if k not in log.actions or k + 1 not in log.vetoed]
+    if missing:
+        raise RuntimeError(f"the run's log lacks the command or the stability report of {len(missing)} of steps "
+                           f"0-{stop - 1} (the first: step {missing[0]}); it cannot be replayed")
+    robot = MujocoHexapod(spawn_rngs(seed)["robot"])  # the robot node's stream (rng_streams)
+    began = time.perf_counter()
+    for k in range(stop):
+        if k == start:
+            began = time.perf_counter()
+        result = robot.step(log.actions[k])
+        if result.vetoed != log.vetoed[k + 1]:
+            raise RuntimeError(f"replayed command {log.actions[k]} of step {k} was {'' if result.vetoed else 'not '}"
+                               "vetoed, in the run it was the other way: not the run's work (another seed, "
+                               "physics parameters or reset protocol?)")
+        if log.episode_start.get(k + 1) and not result.fell:  # a fall renews the posture itself
+            robot.reset()
+    return (stop - start) / (time.perf_counter() - began)
 
 
 def bench_mujoco(steps: int, repeats: int) -> dict[str, Any]:
@@ -279,6 +319,13 @@ def markdown(r: dict[str, Any]) -> str:
               ", ".join(f"{k} {x}" for k, x in v["peak_rss_mb"].items()),
               ", ".join(f"{k} {x:,}" for k, x in v.get("cpu_us_per_step", {}).items()))
              for case, v in r["ros_loop"].items()], "llrrrrrll")
+        for case, v in r["ros_loop"].items():
+            if "ratio_to_physics" in v:
+                lines += ["", f"{case}: {v['steps_per_s']:,.0f} steps/s against {v['physics_alone_steps_per_s']:,.0f} "
+                          "for the same commands on the physics alone (the run's commands replayed in process from "
+                          f"the same seed, every veto equal; {v['vetoed_share']:.0%} of them vetoed): "
+                          f"**{v['ratio_to_physics']:.2f}** (issue 16's target: >= 0.8 of the physics' own "
+                          "in-process rate)."]
     return "\n".join(lines) + "\n"
 
 
@@ -330,6 +377,10 @@ def bench_ros(steps: int, domain_id: int) -> dict[str, Any]:
               f"ping-pong before it {pp:,.0f}/s: ratio {r['ratio_to_pingpong']:.2f}; peak RSS "
               + ", ".join(f"{k} {v} MiB" for k, v in r["peak_rss_mb"].items()))
         print("    CPU us per step: " + ", ".join(f"{k} {v:,}" for k, v in r["cpu_us_per_step"].items()))
+        if "ratio_to_physics" in r:
+            print(f"    the same commands on the physics alone (replayed in process): "
+                  f"{r['physics_alone_steps_per_s']:,.0f} steps/s: ratio {r['ratio_to_physics']:.2f} "
+                  f"({r['vetoed_share']:.0%} of the commands vetoed)")
     rates = [p["round_trips_per_s"] for p in pingpongs]
     median = {key: float(np.median([p[key] for p in pingpongs])) for key in pingpongs[0]}
     lean = bench_pingpong(steps, {**env, EXECUTOR_ENV: "lean"}, log_dir)
