@@ -28,7 +28,7 @@ def test_act_guesses_with_the_seed_papers_formula_draw_by_draw(commands, sizes) 
     """Each ranked rule's guess c (q + 2e (2u - 1)) + (1 - c)(q_min + u' spread), with u and u' the
     largest of as many uniform draws as actions it claims (u^(1 / n)); act picks an action of the
     rule with the highest guess (here every ranked rule wins some action)."""
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(7), PRConfig(tau=0))
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(7), PRConfig(replay=0, tau=0))
     features = np.array([True, False, False])
     slots = [learner._add(features.copy(), care, val) for care, val in commands]
     learner.q[slots], learner.e[slots], learner.i[slots] = 10.0, [5.0, 8.0][: len(slots)], 5
@@ -49,7 +49,7 @@ def test_act_guesses_with_the_seed_papers_formula_draw_by_draw(commands, sizes) 
 
 
 def test_relevance_ties_go_to_the_rule_with_more_evidence() -> None:
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0))
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0))
     features = np.array([True, True])
     older = learner._add(np.array([True, False]), 1, 1)  # the older slot, with less evidence
     newer = learner._add(np.array([False, True]), 1, 0)
@@ -68,8 +68,8 @@ def test_relevance_ties_go_to_the_rule_with_more_evidence() -> None:
 
 
 def test_a_rule_claims_on_its_free_legs_only_the_orders_it_was_updated_with() -> None:
-    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True))
-    blind = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True, claim_tried=False))
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0, leg_rules=True))
+    blind = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0, leg_rules=True, claim_tried=False))
     assert learner.rule(2) == ((), {0: True})  # "leg 0 steps", leg 1 free
     on = np.array([True])
     for lrn in (learner, blind):
@@ -86,7 +86,7 @@ def test_a_rule_claims_on_its_free_legs_only_the_orders_it_was_updated_with() ->
 
 
 def test_a_situation_looked_up_again_after_learning_sees_the_new_rules() -> None:
-    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0))
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0))
     features = np.array([True, False, False])
     assert learner.ranking(features).tolist() == [0]
     learner.learn(features, 1, 10.0, features)  # the same situation next: nothing else looked up between
@@ -98,7 +98,7 @@ def test_a_situation_looked_up_again_after_learning_sees_the_new_rules() -> None
 def test_negative_targets_rank_the_agreeing_rules_by_the_spread_of_the_targets() -> None:
     """The rank c |q - target| + (1 - c)(q_max - q_min) with q_min = -100: the unconfident rule's
     term is the spread, 100 (not q_max + q_min), so it ranks after both confident rules."""
-    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=10))
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=1, mu=10))
     features, nothing_known = np.array([True, True, True, False]), np.array([False, False, False, True])
     learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11), (f1, 11), (f2, 11); no error yet
     assert [learner.rule(s)[0] for s in (1, 2, 3)] == [(0,), (1,), (2,)]
@@ -114,7 +114,7 @@ def test_rules_that_tie_in_rank_are_joined_in_slot_order_however_many() -> None:
     """Twenty agreeing rules tie in rank: the first pair joined is the first two of them by slot, also
     where numpy's default sort (not stable beyond 16 elements) would pick others."""
     n = 31
-    learner = PartialRuleLearner(n, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=100, cover=0))
+    learner = PartialRuleLearner(n, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=1, mu=100, cover=0))
     features, nothing_known = np.arange(n) < 30, np.arange(n) == 30
     learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11) ... (f29, 11), in slots 1 ... 30
     assert learner.rule(11) == ((10,), {0: True, 1: True}) and learner.n_rules == 31
@@ -131,7 +131,7 @@ def test_rules_that_tie_in_rank_are_joined_in_slot_order_however_many() -> None:
 def test_with_one_target_seen_the_unknown_is_worth_that_target() -> None:
     """q_min = q_max = 10: an unconfident guess is 10 exactly, so the empty rule's 10 beats a confident
     rule predicting 9 (0.99 * 9 + 0.01 * 10), every time."""
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(tau=0))
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(3), PRConfig(replay=0, tau=0))
     features = np.array([True, False, False])
     a = learner._add(features.copy(), 0b11, 0b10)
     learner.q[a], learner.e[a], learner.i[a] = 9.0, 0.0, learner.config.eta
@@ -146,7 +146,7 @@ def test_the_action_search_agrees_with_brute_force_over_many_partial_rules() -> 
     any action's winner (its first ranked rule claiming it) predicts, found by trying all 16 actions."""
     rng = np.random.default_rng(11)
     n_legs, n_features = 4, 5
-    learner = PartialRuleLearner(n_features, n_legs, np.random.default_rng(0), PRConfig(tau=0, mu=200))
+    learner = PartialRuleLearner(n_features, n_legs, np.random.default_rng(0), PRConfig(replay=0, tau=0, mu=200))
     for _ in range(60):
         view = rng.random(n_features) < 0.3
         care = (1 << n_legs) - 1 if rng.random() < 0.3 else int(rng.integers(1, 1 << n_legs))  # a third full
@@ -172,7 +172,7 @@ def test_the_action_search_agrees_with_brute_force_over_many_partial_rules() -> 
 def test_equal_values_go_to_the_more_relevant_rule_however_many() -> None:
     """Thirty rules naming every leg, ranked by relevance; twenty of them tie on the best value: the greedy
     action is the most relevant of those twenty's (numpy's default sort is not stable beyond 16)."""
-    learner = PartialRuleLearner(1, 6, np.random.default_rng(0), PRConfig(tau=0))
+    learner = PartialRuleLearner(1, 6, np.random.default_rng(0), PRConfig(replay=0, tau=0))
     on = np.array([True])
     slots = [learner._add(on.copy(), 0b111111, action) for action in range(30)]
     learner.i[slots], learner.e[slots] = learner.config.eta, np.arange(30.0)  # relevance falls with the slot
@@ -184,7 +184,7 @@ def test_equal_values_go_to_the_more_relevant_rule_however_many() -> None:
 def test_a_rule_behind_a_more_relevant_one_with_the_same_command_wins_nothing() -> None:
     """A (both legs: 01) is more relevant than C (01 too), so A wins 01 even though C predicts more;
     the best action is B's 10 (5 > A's 1)."""
-    learner = PartialRuleLearner(2, 2, np.random.default_rng(0), PRConfig(tau=0))
+    learner = PartialRuleLearner(2, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0))
     a, b, c = (learner._add(np.array([i == 0, i == 2]), 0b11, val) for i, val in enumerate((0b01, 0b10, 0b01)))
     learner.q[[a, b, c]], learner.e[[a, b, c]], learner.i[[a, b, c]] = [1.0, 5.0, 9.0], [0.0, 1.0, 2.0], 10
     both = np.array([True, True])
@@ -195,7 +195,7 @@ def test_a_rule_behind_a_more_relevant_one_with_the_same_command_wins_nothing() 
 def test_leg_rules_claim_the_orders_tried_on_their_free_leg() -> None:
     """After "leg 0 steps, leg 1 descends" (01): "leg 0 steps" claims 01 only (leg 1 only seen
     descending), "leg 1 descends" claims 01 too; the untried leg rules and the empty rule claim as made."""
-    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, leg_rules=True))
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0, leg_rules=True))
     on = np.array([True])
     learner.learn(on, 0b01, 1.0, on)
     assert [learner.rule(s)[1] for s in range(1, 5)] == [{0: False}, {0: True}, {1: False}, {1: True}]
@@ -207,7 +207,7 @@ def test_every_lookup_after_learning_sees_the_rules_as_they_are() -> None:
     """After each learn(), the situations it looked up rank as a learner without the cache ranks them,
     also when the learn generated rules after updating (the cache's version must have moved on)."""
     rng = np.random.default_rng(2)
-    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=2, mu=40, protect=0))
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=2, mu=40, protect=0))
     situations = [np.array(s) for s in ([1, 1, 1, 0], [1, 1, 0, 1], [0, 1, 1, 1])]
     for step in range(120):
         now = situations[step % 3] if step % 4 else situations[0]
@@ -238,7 +238,7 @@ def test_the_search_goes_past_a_partial_candidate_whose_actions_are_all_taken() 
     """Greedy with action 11 excluded, by value: X (11, excluded) is skipped; P ("leg 1 descends":
     00 and 01) comes next, but A (00) and B (01) are more relevant, so P wins nothing; A's 00 is the
     answer. The walk must go on past P, not start over before it (it would come back to P for ever)."""
-    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(tau=0, claim_tried=False))
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0, claim_tried=False))
     on = np.array([True])
     x, a, b, p = (learner._add(on.copy(), care, val) for care, val in ((0b11, 0b11), (0b11, 0b00), (0b11, 0b01),
                                                                        (0b10, 0b00)))
@@ -285,7 +285,7 @@ def test_after_the_turnover_phase_act_moves_each_guess_towards_q(credit_after, e
     paper's guesses make either win, the scaled ones almost always the first, draw by draw as the
     formula says. Every guess is shrunk here, the empty rule's too (the narrow shrink off; its own
     test is below)."""
-    config = PRConfig(tau=0, late_explore=0.1, credit_after=credit_after, explore_from=explore_from,
+    config = PRConfig(replay=0, tau=0, late_explore=0.1, credit_after=credit_after, explore_from=explore_from,
                       shrink_confident_only=False)
     won = _wins_of_two_confident_rules(config, 3, np.full(3, scale))
     assert (won[1] > 20) == (scale == 1.0), won  # the second rule wins often only with the paper's guesses
@@ -297,6 +297,6 @@ def test_the_narrow_shrink_leaves_the_draws_of_the_empty_rule(confident_only) ->
     the empty rule (c = 0) keeps the seed paper's guess, draw by draw. Without it every guess is
     shrunk, and the empty rule (q 0, its draw over [-10, 30] shrunk to [-1, 3]) never beats the
     confident rules' q 10 and 7 +- 0.8."""
-    config = PRConfig(tau=0, late_explore=0.1, credit_after=0, shrink_confident_only=confident_only)
+    config = PRConfig(replay=0, tau=0, late_explore=0.1, credit_after=0, shrink_confident_only=confident_only)
     won = _wins_of_two_confident_rules(config, 5, np.array([0.1, 0.1, 1.0 if confident_only else 0.1]))
     assert (won[2] > 20) == confident_only, won  # the empty rule wins often only with its full draw

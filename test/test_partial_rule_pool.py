@@ -24,16 +24,16 @@ from pv_gait.core.task import TaskConfig
     ],
 )
 def test_the_pool_grows_with_the_features_beyond_those_mu_is_sized_for(mu, mu_features, n_features, slots) -> None:
-    learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(mu=mu, mu_features=mu_features))
+    learner = PartialRuleLearner(n_features, 2, np.random.default_rng(0), PRConfig(replay=0, mu=mu, mu_features=mu_features))
     assert learner.capacity == slots and learner.q.shape == learner.view.shape[:1] == (slots,)
     assert learner.values_stored == 11 * slots  # ten values per rule, and idle (the default forget)
 
 
 def test_a_pool_too_small_for_one_situation_names_its_size() -> None:
     with pytest.raises(ValueError, match="mu = 20 cannot hold"):
-        PartialRuleLearner(30, 2, np.random.default_rng(0), PRConfig(mu=10, mu_features=15))
+        PartialRuleLearner(30, 2, np.random.default_rng(0), PRConfig(replay=0, mu=10, mu_features=15))
     with pytest.raises(ValueError, match="mu_features must be an integer >= 0"):
-        PRConfig(mu_features=-1)
+        PRConfig(replay=0, mu_features=-1)
 
 
 def one_feature_rules(learner: PartialRuleLearner, action: int) -> set[int]:
@@ -45,7 +45,7 @@ def one_feature_rules(learner: PartialRuleLearner, action: int) -> set[int]:
 def test_cover_bounds_the_one_feature_rules_made_per_step(cover: int) -> None:
     features = np.zeros(10, dtype=bool)
     features[[0, 2, 3, 5, 7, 9]] = True
-    learner = PartialRuleLearner(10, 2, np.random.default_rng(4), PRConfig(tau=0, cover=cover))
+    learner = PartialRuleLearner(10, 2, np.random.default_rng(4), PRConfig(replay=0, tau=0, cover=cover))
     learner.learn(features, 1, 1.0, features)
     made = one_feature_rules(learner, 1)
     assert made <= set(np.flatnonzero(features)) and len(made) == (6 if cover in (0, 8) else 3)
@@ -60,7 +60,7 @@ def test_cover_draws_only_when_more_rules_are_missing_than_it_allows() -> None:
     features[[0, 2, 3, 5, 7, 9]] = True
     runs = {}
     for cover, seed in [(0, 0), (6, 0), (2, 0), (2, 1), (2, 2)]:
-        learner = PartialRuleLearner(10, 2, np.random.default_rng(seed), PRConfig(tau=0, cover=cover))
+        learner = PartialRuleLearner(10, 2, np.random.default_rng(seed), PRConfig(replay=0, tau=0, cover=cover))
         learner.learn(features, 1, 1.0, features)
         runs[cover, seed] = (frozenset(one_feature_rules(learner, 1)), learner.rng.random())
     assert runs[0, 0] == runs[6, 0]
@@ -81,7 +81,7 @@ def test_the_packed_masks_stay_those_of_the_rules_while_the_pool_turns_over() ->
 
 
 def test_a_rule_added_without_its_packed_view_is_active_only_where_its_features_are() -> None:
-    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig())
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0))
     slot = learner._add(np.array([True, False, True]), 1, 1)  # packed by _add itself
     assert slot in learner.active(np.array([True, True, True]))
     assert slot not in learner.active(np.array([True, True, False]))

@@ -16,7 +16,7 @@ def learner_with_rule(**config: object) -> tuple[PartialRuleLearner, int]:
     prediction, 0: e becomes 0 and the target lies on the interval's edge, |0 - 0| <= 2 * 0."""
     # eta 10 unless told (the worked numbers below step the index from 9)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
-                                 PRConfig(**{"tau": 0, "eta": 10, **config}))  # type: ignore[arg-type]
+                                 PRConfig(replay=0, **{"tau": 0, "eta": 10, **config}))  # type: ignore[arg-type]
     learner.learn(SEEN, 1, 0.0, NOTHING_KNOWN)
     slot = learner._keys[learner._key(SEEN, 1, 1)]
     assert (learner.q[slot], learner.e[slot]) == (0.0, 0.0)
@@ -30,7 +30,7 @@ def test_a_target_on_the_edge_counts_as_inside() -> None:
 
 @pytest.mark.parametrize("squared_error", [True, False])
 def test_a_first_update_takes_the_target_whole_and_the_empty_rule_never_learns(squared_error: bool) -> None:
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, squared_error=squared_error))
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, squared_error=squared_error))
     learner.learn(SEEN, 1, 10.0, NOTHING_KNOWN)
     slot = learner._keys[learner._key(SEEN, 1, 1)]
     assert (learner.q[slot], learner.e[slot], learner.i[slot]) == (10.0, 10.0, 1.0)  # c = 0: rate 1
@@ -72,7 +72,7 @@ def test_the_confidence_index_never_falls_below_zero() -> None:
 
 
 def test_a_fresh_learner_has_taken_no_step_and_generated_no_rule() -> None:
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(leg_rules=True))
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(replay=0, leg_rules=True))
     assert (learner.steps, learner.rules_generated, learner.rules_removed, learner.n_rules) == (0, 0, 0, 5)
     assert np.all(learner.created[:5] == 0) and np.all(learner.last_win[:5] == 0)
     for _ in range(3):
@@ -115,7 +115,7 @@ def test_alpha_floors_the_learning_rate_of_a_confident_rule() -> None:
         assert learner.q[slot] == pytest.approx(10.0 + moved * 100.0)
         assert learner.e[slot] == pytest.approx((1.0 - moved) * 5.0 + moved * 100.0)
     with pytest.raises(ValueError, match="alpha must be in"):
-        PRConfig(alpha=1.5)
+        PRConfig(replay=0, alpha=1.5)
 
 
 @pytest.mark.parametrize("squared_error, e_after", [(False, 2.0 + 3.65 * 0.95 ** 20), (True, (4.0 + 281.05 * 0.95 ** 20) ** 0.5)])

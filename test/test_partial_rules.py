@@ -52,7 +52,7 @@ def test_find_action_agrees_with_brute_force_on_random_claims() -> None:
 
 
 def trained(steps: int = 1500, seed: int = 3, **config: object) -> PartialRuleLearner:
-    learner = PartialRuleLearner(24, 6, spawn_rngs(seed)["learner"], PRConfig(**config))  # type: ignore[arg-type]
+    learner = PartialRuleLearner(24, 6, spawn_rngs(seed)["learner"], PRConfig(replay=0, **config))  # type: ignore[arg-type]
     run("pr", seed, steps, learner=learner)
     return learner
 
@@ -110,11 +110,11 @@ def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() 
     """target = r + gamma * (the best winner q next, or the recorded next action's winner q); a winner
     within delta of its target generates nothing; each win is counted with decay."""
     s1, s2 = np.array([True, False, False]), np.array([False, True, True])
-    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=1, delta=25.0, horizon=100.0))
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=1, delta=25.0, horizon=100.0))
     learner.learn(s2, 1, 20.0, s1)  # nothing known next: target 20 (error 20 < delta); rules (f1, step), (f2, step)
     f1_step = learner._keys[learner._key(np.array([False, True, False]), 1, 1)]
     assert learner.q[f1_step] == 20.0 and learner.wins[0] == 1.0  # the empty rule was the winner
-    recorded = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, gamma=0.9))
+    recorded = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, gamma=0.9))
     recorded.learn(s2, 1, 20.0, s1)
     recorded.learn(s1, 1, 5.0, s2, next_action=1)  # the recorded next action's winner: q = 20
     recorded.learn(s1, 0, 5.0, s2, next_action=0)  # only the empty rule claims "descend" in s2: 0
@@ -123,7 +123,7 @@ def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() 
     assert recorded.q[recorded._keys[recorded._key(f0, 1, 0)]] == pytest.approx(5.0)
     with pytest.raises(ValueError, match="^reward must be finite, got nan$"):
         recorded.learn(s1, 0, float("nan"), s2)
-    best = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, gamma=0.8))
+    best = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, gamma=0.8))
     best.learn(s2, 1, 20.0, s1)
     best.learn(s1, 0, 5.0, s2)  # without a recorded action: the best action's winner next, 20
     assert best.q[best._keys[best._key(f0, 1, 0)]] == pytest.approx(5.0 + 0.8 * 20.0)
@@ -141,7 +141,7 @@ def test_targets_bootstrap_on_the_next_situation_and_errors_decide_generation() 
 
 
 def test_generation_unites_views_and_commands() -> None:
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=3, leg_rules=True))
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=3, leg_rules=True))
     features = np.array([True, True, False])
     learner.learn(features, 0b01, 5.0, features)  # rules (f0, 01), (f1, 01), leg rules agree
     learner.learn(features, 0b01, 30.0, features)  # winner wrong by > delta: pairs joined
@@ -153,7 +153,7 @@ def test_generation_unites_views_and_commands() -> None:
 def test_generation_joins_the_best_ranked_pairs_first_and_at_most_tau() -> None:
     """Agreeing rules are ranked by c |q - target| + (1 - c)(q_max - q_min) before the update
     (ascending: the confident and nearly right first) and joined in the order (0,1), (0,2), (1,2), ..."""
-    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=2, mu=10))
+    learner = PartialRuleLearner(4, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=2, mu=10))
     features, nothing_known = np.array([True, True, True, False]), np.array([False, False, False, True])
     learner.learn(features, 0b11, 0.0, nothing_known)  # rules (f0, 11), (f1, 11), (f2, 11); no error yet
     assert [learner.rule(s)[0] for s in (1, 2, 3)] == [(0,), (1,), (2,)] and learner.n_rules == 4
@@ -168,7 +168,7 @@ def test_generation_joins_the_best_ranked_pairs_first_and_at_most_tau() -> None:
 
 
 def test_generation_unites_partial_commands_leg_by_leg() -> None:
-    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(delta=0.0, tau=1, mu=20, leg_rules=True))
+    learner = PartialRuleLearner(1, 2, np.random.default_rng(0), PRConfig(replay=0, delta=0.0, tau=1, mu=20, leg_rules=True))
     assert [learner.rule(s)[1] for s in range(1, 5)] == [{0: False}, {0: True}, {1: False}, {1: True}]
     learner.learn(np.array([True]), 0b11, 10.0, np.array([True]))
     # Agreeing with "both legs step": the two leg rules "L step" and the new (f0, 11); all unconfident,
@@ -198,7 +198,7 @@ def test_a_creation_credit_lets_a_long_unused_rule_go_before_a_never_used_one(cr
     1000 (horizon 100) slot 1's usefulness is 20 e^-10 = 0.0009, slot 2's 0 without a creation
     credit and 0.1 e^-2 = 0.0135 with new_rule_credit 0.1: the least useful goes for the new rule."""
     learner = PartialRuleLearner(4, 1, np.random.default_rng(0),
-                                 PRConfig(mu=5, protect=10, horizon=100.0, tau=0, new_rule_credit=credit))
+                                 PRConfig(replay=0, mu=5, protect=10, horizon=100.0, tau=0, new_rule_credit=credit))
     f = np.eye(4, dtype=bool)
     for features, action in [(f[0] | f[1], 1), (f[2] | f[3], 0)]:
         learner.learn(features, action, 1.0, features)
@@ -213,7 +213,7 @@ def test_eviction_removes_the_rule_with_the_fewest_recent_wins() -> None:
     """Usefulness = wins decayed by exp(-(now - last win) / horizon); the least useful rule past its
     protection goes, its slot and key are freed, and the new rule takes the slot. When every rule
     is protected, the new rule is not made."""
-    learner = PartialRuleLearner(4, 1, np.random.default_rng(0), PRConfig(mu=6, protect=10, horizon=100.0, tau=0))
+    learner = PartialRuleLearner(4, 1, np.random.default_rng(0), PRConfig(replay=0, mu=6, protect=10, horizon=100.0, tau=0))
     f = np.eye(4, dtype=bool)
     for features, action in [(f[0] | f[1], 1), (f[2] | f[3], 0), (f[0], 0)]:
         learner.learn(features, action, 1.0, features)
@@ -253,7 +253,7 @@ def test_credit_counts_the_winner_of_an_avoided_action_as_a_use(credit: str, bad
     return (a veto's -50 where nothing follows, not a poor 0.5, nor a veto before a situation worth
     300: -50 + 0.9 * 300 > 0), with credit_vetoes if its rewards were a loss (the veto's -50, whatever
     follows); by default only the executed action's winner counts."""
-    config = PRConfig(tau=0, credit_deciders=credit == "deciders", credit_losses=credit == "losses",
+    config = PRConfig(replay=0, tau=0, credit_deciders=credit == "deciders", credit_losses=credit == "losses",
                       credit_vetoes=credit == "vetoes", credit_after=0)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     here, there = np.array([True, False]), np.array([False, True])
@@ -289,14 +289,17 @@ def test_same_seed_same_run() -> None:
 def test_make_learner_builds_pr_with_irrelevant_features() -> None:
     learner = make_learner("pr", 6, np.random.default_rng(0))
     assert isinstance(learner, PartialRuleLearner) and learner.n_features == 30 and learner.n_actions == 64
-    assert learner.values_stored <= 23_808
+    # 1,875 slots of 11 values and 1,000 remembered transitions of 5: more than pv's 23,808 here;
+    # issue 13's memory target is at K = 0, 1,500 slots: 21,500
+    assert learner.values_stored == 1875 * 11 + 5 * 1000
+    assert make_learner("pr", 0, np.random.default_rng(0)).values_stored == 21_500 <= 23_808
 
 
 def test_invalid_configuration_is_refused() -> None:
     with pytest.raises(ValueError, match="eta"):
-        PRConfig(eta=0)
+        PRConfig(replay=0, eta=0)
     with pytest.raises(ValueError, match="mu"):
-        PartialRuleLearner(24, 6, np.random.default_rng(0), PRConfig(mu=10))
+        PartialRuleLearner(24, 6, np.random.default_rng(0), PRConfig(replay=0, mu=10))
 
 
 @pytest.mark.parametrize("field, bad, edge", [
@@ -308,7 +311,8 @@ def test_invalid_configuration_is_refused() -> None:
     ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0),
     ("forget", -1, 0), ("forget", 1.5, 1), ("retry_check", -1, 0), ("retry_check", 1.5, 0),
     ("retry_below", math.inf, -1e300), ("retry_below", math.nan, 0.0), ("retry_turnover", 0, 1),
-    ("retry_turnover", 2.5, 1), ("retry_limit", -1, 0), ("retry_limit", 1.5, 0)])
+    ("retry_turnover", 2.5, 1), ("retry_limit", -1, 0), ("retry_limit", 1.5, 0), ("replay", -1, 0), ("replay", 1.5, 0),
+    ("replay_window", 0, 1), ("replay_window", 2.5, 1)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})
@@ -340,7 +344,7 @@ def test_horizon_growth_lengthens_the_usefulness_decay_with_age() -> None:
     after the last one, at step 1,000, keeps exp(-50 / (100 + 0.4 * 1000)) of the count."""
     here = np.array([True, False])
     for growth in (0.0, 0.4):
-        learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, horizon=100.0,
+        learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, horizon=100.0,
                                                                               horizon_growth=growth))
         learner.learn(here, 1, 5.0, here)
         learner.learn(here, 1, 5.0, here)  # now (f0, step) predicts 5 and wins "step" here
@@ -354,7 +358,7 @@ def test_horizon_growth_lengthens_the_usefulness_decay_with_age() -> None:
 def test_credit_applies_only_after_credit_after_steps() -> None:
     """With credit_after = 4 the veto rule is not credited at step 4 (four steps have not yet passed)
     and is at step 5: a turnover phase first, then the memory of the vetoes."""
-    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(tau=0, credit_vetoes=True, credit_after=4))
+    learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, credit_vetoes=True, credit_after=4))
     here, there = np.array([True, False]), np.array([False, True])
     for _ in range(3):
         learner.learn(here, 1, -50.0, there)  # stepping here is vetoed
@@ -375,7 +379,7 @@ def test_credit_applies_only_after_credit_after_steps() -> None:
 ])
 def test_credit_per_slot_sets_the_turnover_phase_from_the_pools_slots(n_features: int, per_slot: float,
                                                                        turnover: int) -> None:
-    learner = PartialRuleLearner(n_features, 6, np.random.default_rng(0), PRConfig(credit_per_slot=per_slot))
+    learner = PartialRuleLearner(n_features, 6, np.random.default_rng(0), PRConfig(replay=0, credit_per_slot=per_slot))
     assert learner.turnover_steps == turnover and learner.credit_from == turnover
     learner.steps = turnover - 1
     assert not learner._late()
@@ -388,7 +392,7 @@ def test_credit_per_slot_sets_the_turnover_phase_from_the_pools_slots(n_features
 def test_credit_per_slot_starts_the_credit_of_a_learning_run_at_its_step() -> None:
     """As test_credit_applies_only_after_credit_after_steps, with the phase set per slot: 4 slots
     at 1.25 steps each make a turnover phase of 5 steps, below credit_after's 100."""
-    config = PRConfig(tau=0, credit_vetoes=True, credit_after=100, credit_per_slot=1.25, mu=4, mu_features=0)
+    config = PRConfig(replay=0, tau=0, credit_vetoes=True, credit_after=100, credit_per_slot=1.25, mu=4, mu_features=0)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     assert learner.turnover_steps == 5
     here, there = np.array([True, False]), np.array([False, True])
@@ -409,7 +413,7 @@ def test_guard_early_credits_the_rules_of_vetoed_commands_during_the_turnover_ph
     """Long before credit_after, guard_early counts the rule that decides a vetoed command (its mean
     reward -50) as used although the command is not executed; a rule whose command is poor but no
     loss (0.5) is not, nor is any without guard_early. r is learned, and stored, only with it."""
-    config = PRConfig(tau=0, guard_early=guard_early, credit_after=100)
+    config = PRConfig(replay=0, tau=0, guard_early=guard_early, credit_after=100)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     here, there = np.array([True, False]), np.array([False, True])
     for _ in range(3):
@@ -430,7 +434,7 @@ def test_forget_fades_the_rules_that_compete_without_being_updated_during_the_tu
     evidence at its 10th and 20th idle visit (the steps elsewhere do not count), once when the
     turnover phase ends at step 34, never without forget. The executed rule keeps its evidence."""
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
-                                 PRConfig(tau=0, forget=forget, credit_after=credit_after))
+                                 PRConfig(replay=0, tau=0, forget=forget, credit_after=credit_after))
     here, there = np.array([True, False]), np.array([False, True])
     for _ in range(14):
         learner.learn(here, 1, 5.0, there)  # the same target every time: a hit from the second update on
@@ -453,7 +457,7 @@ def test_support_on_hits_keeps_a_missed_situation_out_of_the_support(on_hits: bo
     """A confident rule updated where it mispredicts: by default its support narrows to the features
     both situations share (it comes to compete there too); with support_on_hits it stays as its hits
     made it, while its statistics still take the miss."""
-    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, support_on_hits=on_hits))
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, support_on_hits=on_hits))
     a, b, nowhere = np.array([True, True, False]), np.array([True, False, True]), np.array([False, False, True])
     for _ in range(20):
         learner.learn(a, 1, 10.0, nowhere)  # nothing is known where it goes: the target is the reward
@@ -472,7 +476,7 @@ def test_pessimistic_views_let_a_rule_predicting_a_loss_compete_beyond_its_suppo
     """Rules of feature 0 learned where features 0 and 1 are both on (their supports hold both):
     where feature 1 is off, only with pessimistic_views does the one predicting a loss (command 1,
     -50) compete there; the one predicting a gain (command 0, +10) competes there in neither case."""
-    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(tau=0, pessimistic_views=pessimistic))
+    learner = PartialRuleLearner(3, 1, np.random.default_rng(0), PRConfig(replay=0, tau=0, pessimistic_views=pessimistic))
     both, alone, nowhere = np.array([True, True, False]), np.array([True, False, False]), np.array([False, False, True])
     for _ in range(20):
         learner.learn(both, 1, -50.0, nowhere)
@@ -496,7 +500,7 @@ def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(corr
     there, counts as used although it does not win; without it its usefulness stays zero (the
     first to be evicted). Untested rules (q not yet learned) are never credited, nor anything before
     credit_after steps or where the winner's error is within delta."""
-    config = PRConfig(tau=0, delta=delta, credit_deciders=False, credit_correctors=correctors, credit_after=after)
+    config = PRConfig(replay=0, tau=0, delta=delta, credit_deciders=False, credit_correctors=correctors, credit_after=after)
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), config)
     alone, both, nothing = np.array([True, False]), np.array([True, True]), np.array([False, False])
     for _ in range(6):
@@ -519,7 +523,7 @@ def test_credit_correctors_keeps_a_rule_that_is_right_where_the_winner_errs(corr
 def test_a_rule_is_credited_once_per_step_however_many_credits_name_it() -> None:
     """With ``leg_rules`` a rule can decide an action and correct the winner in the same step: its
     usefulness gains 1, not 2; the next step it gains again."""
-    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(tau=0))
+    learner = PartialRuleLearner(3, 2, np.random.default_rng(0), PRConfig(replay=0, tau=0))
     slot = learner._add(np.array([True, False, False]), 0b11, 0b01)
     learner.steps += 1
     learner._credit(np.array([slot]))
@@ -535,7 +539,7 @@ def fed(rewards: list[float], **config: object) -> PartialRuleLearner:
     step command with these rewards in turn."""
     here = np.array([True, False])
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0),
-                                 PRConfig(**{"tau": 0, "credit_after": 4, **config}))  # type: ignore[arg-type]
+                                 PRConfig(replay=0, **{"tau": 0, "credit_after": 4, **config}))  # type: ignore[arg-type]
     for reward in rewards:
         learner.learn(here, 1, reward, here, next_action=1)
     return learner
@@ -620,7 +624,7 @@ def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_
     first step it is below settle_rate, the credit modes start (as after credit_after), for good."""
     here = np.array([True, False])
     learner = PartialRuleLearner(2, 1, np.random.default_rng(0), PRConfig(
-        tau=0, delta=5.0, settle_rate=0.31640625, settle_window=4, credit_after=10 ** 6))  # below it, not at it
+        replay=0, tau=0, delta=5.0, settle_rate=0.31640625, settle_window=4, credit_after=10 ** 6))  # below it, not at it
     for reward, erring, settled in [(20.0, 1.0, None), (0.0, 0.75, None), (0.0, 0.5625, None),
                                     (0.0, 0.421875, None), (0.0, 0.31640625, None), (0.0, 0.2373046875, 6)]:
         learner.learn(here, 1, reward, here, next_action=1)
@@ -632,3 +636,59 @@ def test_the_credit_starts_once_the_recent_fraction_of_erring_steps_falls_below_
     wins_before = learner.wins.copy()
     learner.learn(here, 0, 0.0, here, next_action=0)
     assert learner.last_win[step_rule] == learner.steps and learner.wins[step_rule] > wins_before[step_rule]
+
+
+def _random_transitions(n: int, seed: int = 0) -> list[tuple[np.ndarray, int, float, np.ndarray]]:
+    """n transitions (situation, action, reward, next situation) of 24 random features, distinct actions."""
+    rng = np.random.default_rng(seed)
+    situations = rng.random((n + 1, 24)) < 0.5
+    return [(situations[k], k, float(rng.choice([-50.0, 0.0, 50.0])), situations[k + 1]) for k in range(n)]
+
+
+def test_replay_learns_a_remembered_transition_as_an_update_like_the_steps_own() -> None:
+    """With replay 1 and one transition remembered, the replay is that transition learned again:
+    the rules end as those of a learner without replay given it twice (cover 0: no draw but the
+    replay's); the transition counts once, the updates twice."""
+    cfg = PRConfig(replay=1, replay_window=3, cover=0, credit_after=1000, credit_per_slot=0.0)
+    replaying = PartialRuleLearner(24, 6, np.random.default_rng(0), cfg)
+    twice = PartialRuleLearner(24, 6, np.random.default_rng(0), PRConfig(replay=0, cover=0, credit_after=1000, credit_per_slot=0.0))
+    (f, a, r, nf), = _random_transitions(1)
+    replaying.learn(f, a, r, nf)
+    twice.learn(f, a, r, nf)
+    twice.learn(f, a, r, nf)
+    assert (replaying.transitions, replaying.steps, twice.steps) == (1, 2, 2)
+    for name in ("view", "support", "care", "val", "in_use", "q", "e", "i", "uses", "wins", "last_win", "created"):
+        assert np.array_equal(getattr(replaying, name), getattr(twice, name)), name
+    assert replaying.n_rules > 1
+
+
+def test_replay_remembers_the_latest_window_and_replays_only_in_the_turnover_phase() -> None:
+    cfg = PRConfig(replay=2, replay_window=3, credit_after=9, credit_per_slot=0.0)
+    learner = PartialRuleLearner(24, 6, np.random.default_rng(1), cfg)
+    steps = []
+    for f, a, r, nf in _random_transitions(6):
+        learner.learn(f, a, r, nf)
+        steps.append(learner.steps)
+    # three updates a transition until the 9th update (the phase's end), then one
+    assert steps == [3, 6, 9, 10, 11, 12] and learner.transitions == 6
+    assert sorted(learner.replay_action.tolist()) == [3, 4, 5]  # the oldest went first
+    assert learner.replay_action[5 % 3] == 5 and learner.replay_next_action.tolist() == [-1, -1, -1]
+    assert learner.values_stored == PartialRuleLearner(24, 6, np.random.default_rng(1), PRConfig(replay=0)).values_stored + 5 * 3
+
+
+def test_a_replayed_transition_of_a_recording_keeps_its_next_action_and_bad_input_changes_nothing() -> None:
+    learner = PartialRuleLearner(24, 6, np.random.default_rng(2), PRConfig(replay=1, replay_window=4))
+    (f, a, r, nf), = _random_transitions(1)
+    with pytest.raises(ValueError, match="action"):
+        learner.learn(f, a, r, nf, next_action=64)
+    assert (learner.steps, learner.transitions, learner.n_rules) == (0, 0, 1)
+    learner.learn(f, a, r, nf, next_action=5)
+    assert learner.replay_next_action[0] == 5 and learner.replay_action[0] == a and learner.replay_reward[0] == r
+    assert np.array_equal(learner.replay_features[0], f) and np.array_equal(learner.replay_next[0], nf)
+
+
+def test_without_replay_the_learner_keeps_no_memory_and_counts_each_transition_once() -> None:
+    """(The pinned runs of test_partial_rules_kernels.py show the defaults' runs unchanged.)"""
+    plain = run("pr", 4, 300, pr_config=PRConfig(replay=0)).learner
+    assert plain.replay_action.size == 0 and plain.transitions == plain.steps == 299  # no transition across a reset
+    assert plain.values_stored == 11 * plain.capacity

@@ -57,6 +57,7 @@ def _same(a, b) -> bool:
                                        horizon=900.0, leg_rules=True, claim_tried=False)}),
     ("pr", 800, {"pr_config": PRConfig(forget=5, guard_early=True, new_rule_credit=0.1)}),  # idle and r learned
     ("pr", 800, {"pr_config": PRConfig(credit_per_slot=0.5)}),  # the credit from step 750 (1,500 slots)
+    ("pr", 800, {"pr_config": PRConfig(replay=1, replay_window=300)}),  # remembered transitions, the window wrapped
     ("qlearning", 800, {"q_config": QConfig(alpha=0.3, epsilon=0.2, gamma=0.8)})])
 def test_a_checkpoint_restores_every_attribute_of_the_learner(tmp_path, algorithm, steps, kwargs):
     """Every attribute -- statistics, parents, creation errors, scores, the redundancy cache,
@@ -299,6 +300,17 @@ DAMAGES = [
      "more retries than the run's steps allow"),  # a renewal's credit phase at most retry_turnover ahead
     ("pr", _meta(retry_erring=1.5), r"retry_erring missing or outside \[0, 1\]"),
     ("pr", lambda a, m: m.pop("retry_erring"), r"retry_erring missing or outside \[0, 1\]"),
+    ("pr_replay", _drop("replay_reward"), "array 'replay_reward' missing"),
+    ("pr_replay", _reshape("replay_features"), r"array 'replay_features' has shape \(49, 24\), expected \(50, 24\)"),
+    ("pr_replay", _set("replay_action", 3, 64), "remembered actions outside the actions"),
+    ("pr_replay", _set("replay_action", 3, -1), "remembered actions outside the actions"),
+    ("pr_replay", _set("replay_next_action", 3, -2), "remembered actions outside the actions"),
+    ("pr_replay", _set("replay_reward", 3, np.nan), "remembered rewards contain NaN or infinity"),
+    ("pr_replay", _config(replay_window=60), r"array 'replay_features' has shape \(50, 24\), expected \(60, 24\)"),
+    ("pr_replay", lambda a, m: m.pop("transitions"), "transitions missing or more than the updates"),
+    ("pr_replay", _meta(transitions=-1), "transitions missing or more than the updates"),
+    ("pr_replay", _meta(transitions=True), "transitions missing or more than the updates"),
+    ("pr_replay", lambda a, m: m.update(transitions=m["steps"] + 1), "transitions missing or more than the updates"),
     ("qlearning", _drop("values"), "Q table missing"),
     ("qlearning", _reshape("values"), "Q table has the wrong shape"),
     ("qlearning", _set("values", (0, 3), np.nan), "Q values contain NaN or infinity"),
@@ -310,13 +322,15 @@ DAMAGES = [
 
 @pytest.fixture(scope="module")
 def good_checkpoints(tmp_path_factory) -> dict:
-    """A checkpoint of each learner after 600 steps (seed 3), to damage."""
+    """A checkpoint of each learner after 600 steps (seed 3), to damage; pr_replay: pr with a replay memory."""
     out = {}
-    for algorithm in ("pv", "pr", "qlearning", "handcoded"):
-        kwargs = {"handcoded_exploration": 0.2} if algorithm == "handcoded" else {}
+    for name in ("pv", "pr", "qlearning", "handcoded", "pr_replay"):
+        algorithm = name.partition("_")[0]
+        kwargs = ({"handcoded_exploration": 0.2} if name == "handcoded" else
+                  {"pr_config": PRConfig(replay=1, replay_window=50)} if name == "pr_replay" else {})
         learner = make_learner(algorithm, 0, spawn_rngs(3)["learner"], **kwargs)
-        out[algorithm] = save_checkpoint(run(algorithm, 3, 600, learner=learner).learner,
-                                         tmp_path_factory.mktemp("good") / f"{algorithm}.npz")
+        out[name] = save_checkpoint(run(algorithm, 3, 600, learner=learner).learner,
+                                    tmp_path_factory.mktemp("good") / f"{name}.npz")
     return out
 
 
@@ -347,7 +361,7 @@ def test_a_renewed_turnover_keeps_its_schedule_through_a_checkpoint(tmp_path):
     """Two renewals (checks at steps 150 and 300, the reward always below retry_below): the loaded
     learner's next credit phase starts where the saved one's would, at step 400."""
     config = PRConfig(credit_after=100, retry_check=50, retry_below=1000.0, retry_turnover=100, settle_window=20,
-                      retry_limit=2)
+                      retry_limit=2, replay=0)  # one update a step: the schedule below is in steps
     learner = run("pr", 4, 320, learner=make_learner("pr", 0, spawn_rngs(4)["learner"], pr_config=config)).learner
     assert learner.retries == 2 and learner.credit_from == 400 and not learner._late()
     loaded, _ = load_checkpoint(save_checkpoint(learner, tmp_path / "renewed.npz"))

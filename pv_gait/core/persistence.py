@@ -79,7 +79,8 @@ def learner_state(learner: Learner) -> tuple[dict, dict[str, np.ndarray]]:
                     q_min=learner.q_min, q_max=learner.q_max, rules_generated=learner.rules_generated,
                     rules_removed=learner.rules_removed, erring=learner.erring, settled_at=learner.settled_at,
                     recent_reward=learner.recent_reward, retries=learner.retries,
-                    credit_from=learner.credit_from, retry_erring=learner.retry_erring, rng=_rng_state(learner.rng))
+                    credit_from=learner.credit_from, retry_erring=learner.retry_erring, transitions=learner.transitions,
+                    rng=_rng_state(learner.rng))
         arrays = {name: getattr(learner, name) for name in PR_ARRAYS}
     elif isinstance(learner, HandCodedGait):
         meta.update(kind="handcoded", exploration=learner.exploration,
@@ -164,7 +165,8 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
 
 #: The arrays that are a partial-rule learner's whole state.
 PR_ARRAYS = ("view", "support", "care", "val", "in_use", "q", "e", "i", "uses", "r", "seen_step", "seen_descend",
-             "wins", "last_win", "created", "idle")
+             "wins", "last_win", "created", "idle", "replay_features", "replay_next", "replay_action",
+             "replay_next_action", "replay_reward")
 
 
 def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
@@ -188,6 +190,10 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(bool(np.all((i >= 0) & (i <= config.eta) & (i == np.round(i)))), "confidence indices outside [0, eta]")
     _need(bool(np.all(arrays["e"] >= 0)), "negative error estimates")
     _need(bool(np.all(arrays["wins"] >= 0)), "negative usefulness counts")  # the eviction's scan relies on it
+    _need(bool(np.all((arrays["replay_action"] >= 0) & (arrays["replay_action"] < learner.n_actions))
+               and np.all((arrays["replay_next_action"] >= -1) & (arrays["replay_next_action"] < learner.n_actions))),
+          "remembered actions outside the actions")
+    _need(bool(np.all(np.isfinite(arrays["replay_reward"]))), "remembered rewards contain NaN or infinity")
     for name in PR_ARRAYS:
         getattr(learner, name)[:] = arrays[name]
     learner._rebuild_index()
@@ -213,6 +219,10 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
           "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
     _need(isinstance(retry_erring, (int, float)) and 0.0 <= retry_erring <= 1.0, "retry_erring missing or outside [0, 1]")
     learner.credit_from, learner.retry_erring = credit_from, float(retry_erring)
+    transitions = meta.get("transitions")
+    _need(isinstance(transitions, int) and not isinstance(transitions, bool) and 0 <= transitions <= learner.steps,
+          "transitions missing or more than the updates")  # every transition is an update, a replay one more
+    learner.transitions = transitions
     return learner
 
 

@@ -227,6 +227,20 @@ class PRConfig:
     (K = 100) keeps its gait after them (tuning seeds, K = 100: without a limit one seed renewed
     three times and spent its final tenth searching; docs/algorithm.md, "A renewed turnover for the
     seeds that stall (session 28)")."""
+    replay: int = 1
+    """During the turnover phase, after each step, re-learn this many transitions drawn uniformly
+    from the last ``replay_window`` (the step's own included), each an update like the step's (0:
+    none). The phase's length counts updates, so with 1 it ends after half as many of the robot's
+    steps (7,500 at K = 0). The search for the gait is what costs the online reward (about -20 a
+    step while it runs), and re-learning recent transitions finds the tripod in half the robot's
+    steps: the default since session 41 (tuning seeds, 50,000 steps: the 22.5 crossing at 8,600
+    instead of 16,100 at K = 0, 10,400 instead of 19,900 at K = 6, 13,600 instead of 26,200 at
+    K = 100; finals 24.08, 24.20, 23.88 against 24.49, 24.38, 23.74), where the same halved schedule
+    without replay walks 2 tripod seeds of 20 (docs/algorithm.md, "A replay of recent transitions
+    in the turnover phase (session 41)")."""
+    replay_window: int = 1000
+    """How many of the latest transitions ``replay`` draws from (its memory: five values each,
+    the two situations, the two actions and the reward)."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -256,6 +270,8 @@ class PRConfig:
             "explore_from must be in [0, 1]": 0.0 <= self.explore_from <= 1.0,
             "new_rule_credit must be >= 0": self.new_rule_credit >= 0.0,
             "forget must be an integer >= 0": isinstance(self.forget, int) and self.forget >= 0,
+            "replay must be an integer >= 0": isinstance(self.replay, int) and self.replay >= 0,
+            "replay_window must be an integer >= 1": isinstance(self.replay_window, int) and self.replay_window >= 1,
         })
 
 
@@ -325,6 +341,14 @@ class PartialRuleLearner:
         self.last_win = np.zeros(mu)
         self.created = np.zeros(mu)
         self.idle = np.zeros(mu)  # times competed since the last update (or the last fade)
+        # The latest transitions, for ``replay`` (no rows without it): row k % window holds the k-th.
+        window = config.replay_window if config.replay else 0
+        self.replay_features = np.zeros((window, n_features), dtype=bool)
+        self.replay_next = np.zeros((window, n_features), dtype=bool)
+        self.replay_action = np.zeros(window, dtype=np.int64)
+        self.replay_next_action = np.full(window, -1, dtype=np.int64)  # -1: bootstrap on the best action
+        self.replay_reward = np.zeros(window)
+        self.transitions = 0  # transitions the learner was given (replays not counted)
         self._rebuild_index()  # the packed masks and the rule keys (none yet)
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
         self._cache: tuple[int, bytes, tuple] = (-1, b"", ())
@@ -368,8 +392,10 @@ class PartialRuleLearner:
         """Ten learned numbers per rule slot (q, e, i, uses, the two seen-orders masks, the support
         mask, wins, last win, creation step): 10 * mu, mu the slots (:attr:`capacity`); one more per
         slot with ``credit_vetoes`` or ``guard_early`` (r), and one with ``forget`` (idle). As in the
-        paper's accounting for views, the rules' features and commands are not counted."""
-        return (10 + int(self._tracks_reward) + int(self.config.forget > 0)) * self.capacity
+        paper's accounting for views, the rules' features and commands are not counted. With
+        ``replay``, five values per remembered transition (the two situations' masks, as the support
+        mask, the two actions and the reward)."""
+        return (10 + int(self._tracks_reward) + int(self.config.forget > 0)) * self.capacity + 5 * len(self.replay_action)
 
     @property
     def _tracks_reward(self) -> bool:
@@ -607,13 +633,43 @@ class PartialRuleLearner:
         """Update the rules that agree with the executed action, then generate where the winner erred.
 
         With ``next_action`` the target bootstraps on that action's winner
-        (learning from a recording) instead of the best action's.
+        (learning from a recording) instead of the best action's. With
+        ``replay``, the transition is remembered and, in the turnover phase,
+        ``replay`` remembered ones (drawn from the learner's generator) are
+        learned again after it.
         """
         features = check_features(features, self.n_features)
         next_features = check_features(next_features, self.n_features)
         a = check_action(action, self.n_actions)
         if not math.isfinite(reward):
             raise ValueError(f"reward must be finite, got {reward!r}")
+        if next_action is not None:
+            next_action = check_action(next_action, self.n_actions)
+        self._learn(features, a, float(reward), next_features, next_action)
+        self.transitions += 1
+        if self.config.replay:
+            self._remember(features, a, float(reward), next_features, next_action)
+            if not self._late():
+                for _ in range(self.config.replay):
+                    self._learn(*self._recalled(int(self.rng.integers(min(self.transitions, len(self.replay_action))))))
+
+    def _remember(self, features: np.ndarray, a: int, reward: float, next_features: np.ndarray,
+                  next_action: "int | None") -> None:
+        """Keep a transition for the replay, in place of the oldest once the window is full."""
+        k = (self.transitions - 1) % len(self.replay_action)
+        self.replay_features[k], self.replay_next[k] = features, next_features
+        self.replay_action[k], self.replay_reward[k] = a, reward
+        self.replay_next_action[k] = -1 if next_action is None else next_action
+
+    def _recalled(self, k: int) -> tuple[np.ndarray, int, float, np.ndarray, "int | None"]:
+        """The transition in row ``k`` of the replay memory, as :meth:`_learn` takes it."""
+        following = int(self.replay_next_action[k])
+        return (self.replay_features[k], int(self.replay_action[k]), float(self.replay_reward[k]), self.replay_next[k],
+                None if following < 0 else following)
+
+    def _learn(self, features: np.ndarray, a: int, reward: float, next_features: np.ndarray,
+               next_action: "int | None") -> None:
+        """One update from a checked transition (a step's, or a replayed one)."""
         cfg = self.config
         w = self.winner(features, a)
         late = self._late()
@@ -630,8 +686,8 @@ class PartialRuleLearner:
         if next_action is None:
             bootstrap = self.value(next_features)
         else:
-            bootstrap = float(self.q[self.winner(next_features, check_action(next_action, self.n_actions))])
-        target = float(reward) + cfg.gamma * bootstrap
+            bootstrap = float(self.q[self.winner(next_features, next_action)])
+        target = reward + cfg.gamma * bootstrap
         self.q_min, self.q_max = min(self.q_min, target), max(self.q_max, target)
         error = abs(self.q[w] - target)
         erred = error > cfg.delta  # the winner's prediction failed: generate, credit its correctors
