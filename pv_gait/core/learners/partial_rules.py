@@ -27,6 +27,9 @@ Names, explained once (docs/algorithm.md, section "Partial rules"):
 - delta   winner error |q - target| above which rules are generated.
 - tau     rules generated per wrong prediction.   mu  maximum number of rules.
 
+Steps, here, are updates: a step the robot took, or one of its recent transitions
+learned again (``replay``, in the turnover phase). Every schedule below counts them.
+
 Actions are integers whose bit j is leg j's order (1: step). Nothing here
 enumerates the 2^legs actions: the action search walks the rules in relevance
 order (its cost is stated in :meth:`PartialRuleLearner._best`).
