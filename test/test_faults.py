@@ -55,13 +55,32 @@ def test_fault_campaign_survives_every_kill_rejects_every_bad_input_and_loses_on
     others = dict(re.findall(r"(hexapod_sim|feature_detector|recorder) killed \(watcher at step +\d+\): learned transitions lost (-?\d+)", out))
     assert others["feature_detector"] == others["recorder"] == "0"
     assert others["hexapod_sim"] in ("0", "1")  # the step it was reporting may not reach the learner (IN_FLIGHT)
-    # every step in the bag, or only those older than the history a late recorder is handed
-    handover = re.search(r"bag: (\d+) of (\d+) steps recorded \((.*)\)", out)
-    assert handover is not None, out
-    recorded, published, how = int(handover[1]), int(handover[2]), handover[3]
+    recorded, published, how = _bag_claim(out)
     assert "received again at step" in how, how  # the recorder's kill, and any heal
     assert (recorded == published and how.startswith("every step")) or how.endswith("recorder is handed: ok"), how
     assert "result: every claim holds" in out
+
+
+def _bag_claim(out: str) -> tuple[int, int, str]:
+    """(steps of the watcher's in the bag, steps the watcher logged, the hand-over account) of a
+    campaign's report: every step in the bag, or only those older than the history a late
+    recorder is handed."""
+    handover = re.search(r"bag: (\d+) of (\d+) steps recorded \(([^()]*(?:\([^()]*\)[^()]*)*)\)", out)
+    assert handover is not None, out
+    return int(handover[1]), int(handover[2]), handover[3]
+
+
+def test_the_bag_line_counts_the_watchers_steps_and_names_the_ones_it_had_not_logged() -> None:
+    """A step in the bag that the watcher had not logged complete when it stopped (seen in CI:
+    5,976 in the bag, 5,975 logged) is named, not counted: the claim reads every step."""
+    from pv_gait.tools.faults import _bag_line
+
+    account = " (every step: the recorder stopped at step 4133, received again at step 5067 (its first /clock))"
+    line = _bag_line(set(range(10)), set(range(11)), account)
+    assert line.endswith("; the bag also holds 1 more, which the watcher had not logged: steps 10")
+    assert _bag_claim(line) == (10, 10, account[2:-1])
+    short = _bag_line(set(range(10)), set(range(2, 10)), " (2 missing, steps 0-1: ...: ok)")
+    assert short == "bag: 8 of 10 steps recorded (2 missing, steps 0-1: ...: ok)" and _bag_claim(short)[:2] == (8, 10)
 
 
 def test_the_bag_claim_forgives_only_the_steps_older_than_what_a_late_recorder_is_handed(tmp_path):

@@ -347,13 +347,25 @@ def _print_summary(args: argparse.Namespace, campaign: Campaign, log: StepLog, f
             ok = False
         else:
             recorded |= set(load_run(readable).odometry)  # the steps whose odometry is in the bag
-    missing = set(log.odometry) - recorded
-    handed, line = _handover(campaign, missing, starts)
-    print(f"bag: {len(recorded)} of {len(log.odometry)} steps recorded" + line)
+    seen = set(log.odometry)  # the steps the watcher logged: the run's, as far as this process knows
+    handed, line = _handover(campaign, seen - recorded, starts)
+    print(_bag_line(seen, recorded, line))
     ok &= handed
     print("node exit codes: " + ", ".join(f"{k} {v}" for k, v in codes.items()))
     print("result: " + ("every claim holds" if ok else "SOME CLAIM FAILED"))
     return 0 if ok else 1
+
+
+def _bag_line(seen: set[int], recorded: set[int], handover: str) -> str:
+    """The report's line on the bag: how many of the steps the watcher logged (``seen``) it holds,
+    with ``handover`` (:func:`_handover`'s account). The bag may also hold a step the watcher had
+    not logged complete when it stopped (a step's odometry waits for its report, and the recorder
+    is another reader; seen in CI, 2026-12-25: 5,976 steps in the bag, 5,975 logged): said after
+    the account, not counted as recorded."""
+    extra = recorded - seen
+    return (f"bag: {len(recorded & seen)} of {len(seen)} steps recorded" + handover
+            + (f"; the bag also holds {len(extra)} more, which the watcher had not logged: steps {_spans(extra)}"
+               if extra else ""))
 
 
 def _handover(campaign: Campaign, missing: set[int], starts: list[tuple[int, "Path | None"]]) -> tuple[bool, str]:
