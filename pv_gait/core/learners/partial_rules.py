@@ -152,14 +152,18 @@ class PRConfig:
     final within 0.1 of it; 20,000 loses a tripod seed at K = 100, 15,000 one at K = 6 and two at
     rate 0.9 (docs/algorithm.md, "The decision (session 27)"; the schedule itself: "Keeping the rules
     that decide")."""
-    credit_per_slot: float = 10.0
-    """With a value above 0 the turnover phase lasts this many steps per rule slot, at most
-    ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots)) steps
-    (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
-    (``mu_features``) turns over for as long per slot. 10 gives 15,000 steps at K = 0 (1,500
+    credit_per_slot: float = 12.0
+    """With a value above 0 the turnover phase lasts this many updates per rule slot, at most
+    ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots))
+    updates (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
+    (``mu_features``) turns over for as long per slot. 10 gave 15,000 updates at K = 0 (1,500
     slots), 18,750 at K = 6 and 25,000 at K = 100: on the tuning seeds the 22.5 crossing at K = 0
-    comes at 16,100 instead of 26,100, with every arm's final within 0.13 of the fixed 25,000's
-    (docs/algorithm.md, "A turnover phase per rule slot"). 0: ``credit_after`` alone."""
+    came at 16,100 instead of 26,100, with every arm's final within 0.13 of the fixed 25,000's
+    (docs/algorithm.md, "A turnover phase per rule slot"). With the replay (two updates a step)
+    12 gives 18,000 updates at K = 0 (9,000 of the robot's steps) and 22,500 at K = 6; K = 100
+    stays at 25,000. On the tuning seeds it walks every seed of every arm, where 10 left one
+    off the tripod at K = 0 (docs/algorithm.md, "A longer turnover with the replay (session
+    42)"). 0: ``credit_after`` alone."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
