@@ -121,3 +121,50 @@ def test_the_container_refuses_intra_process_delivery_on_rclpys_executor(monkeyp
     monkeypatch.setenv("PV_GAIT_EXECUTOR", "rclpy")
     assert main(["hexapod_sim", "feature_detector"]) == 2
     assert "intra-process delivery needs the lean executor" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("intra", [True, False], ids=["intra-process", "dds"])
+def test_the_container_holds_the_learner_until_a_watcher_matched_the_odometry_and_the_stability_reports(
+        intra: bool) -> None:
+    """A watcher matches each topic on its own: one that had the odometry but not yet the
+    stability reports missed the first steps' vetoes (a CI run, 84 of 500). The readers of the
+    container's own nodes (the feature detector's of the stability reports, local or DDS) are no
+    watcher."""
+    from pv_gait.ros.container import readers_outside, unwatched
+
+    context = shared_context()
+    local = IntraProcess({contract.JOINT_STATES, contract.ODOMETRY, contract.STABILITY, contract.FEATURES})
+    executor = LeanExecutor(context=context, local=local if intra else None)
+    intra_process.activate(local if intra else None)
+    try:
+        nodes = [component("hexapod_sim")(context=context), component("feature_detector")(context=context)]
+    finally:
+        intra_process.activate(None)
+    robot, watcher = nodes[0], Node("watcher_test", context=context)
+    for node in (*nodes, watcher):
+        executor.add_node(node)
+
+    def spin_until(done) -> None:
+        deadline = time.monotonic() + 10
+        while not done():
+            assert time.monotonic() < deadline
+            executor.spin_once(timeout_sec=0.05)
+
+    try:
+        intra_process.activate(local if intra else None)  # as while the container builds its nodes
+        # The feature detector reads the stability reports: matched, but not outside.
+        spin_until(lambda: robot.pub_stability.get_subscription_count() >= 1)
+        assert readers_outside(nodes, robot.pub_stability, contract.STABILITY) == 0
+        assert unwatched(nodes, robot, 1) == [contract.ODOMETRY, contract.STABILITY]
+        subscription(watcher, contract.ODOMETRY, lambda _msg: None, monitor=True)
+        spin_until(lambda: readers_outside(nodes, robot.pub_odom, contract.ODOMETRY) == 1)
+        assert unwatched(nodes, robot, 1) == [contract.STABILITY]  # the old wait would have let the learner go
+        subscription(watcher, contract.STABILITY, lambda _msg: None, monitor=True)
+        spin_until(lambda: not unwatched(nodes, robot, 1))
+        assert unwatched(nodes, robot, 2) == [contract.ODOMETRY, contract.STABILITY]
+    finally:
+        intra_process.activate(None)
+        for node in (*nodes, watcher):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()

@@ -17,9 +17,10 @@ step waits for another process to be scheduled.
 ``-p name:=value`` applies to every node of the container, ``-p node:name:=value``
 to one node (rcl's node-specific rule); a parameter file may have a section per
 node. ``--wait-for-subscribers N``: the learner (which sets the lockstep loop
-going) is built only once the robot's odometry has N subscribers, so monitors
-started beside the container miss no step, as ``pv-gait bringup`` ensures for
-separate processes by starting the learner last.
+going) is built only once the robot's odometry and its stability reports each
+have N subscribers outside the container, so monitors started beside the
+container miss no step, as ``pv-gait bringup`` ensures for separate processes by
+starting the learner last.
 """
 
 from __future__ import annotations
@@ -28,12 +29,12 @@ import argparse
 import importlib
 import sys
 import time
-from typing import Callable
+from typing import Any, Callable
 
 from rclpy.executors import Executor
 from rclpy.node import Node
 
-from pv_gait.ros import contract
+from pv_gait.ros import contract, intra_process
 from pv_gait.ros.node_support import run_nodes
 
 #: The nodes a container can hold: name -> "module:Class".
@@ -66,21 +67,45 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The robot's outputs a run's watcher logs from the first step, and their publishers. Each
+#: topic's readers match on their own: a watcher that had matched the odometry but not yet the
+#: stability reports missed the first steps' vetoes (84 of 500 in a CI run).
+WATCHED_OUTPUTS = ((contract.ODOMETRY, "pub_odom"), (contract.STABILITY, "pub_stability"))
+
+
+def readers_outside(nodes: list[Node], publisher: Any, topic: str) -> int:
+    """Readers matched to ``publisher`` (of ``topic``) that are not ``nodes`` of this process:
+    its count less the local readers (intra-process delivery) and the nodes' own DDS readers
+    (those of ``--no-intra-process``, counted whether or not they matched yet)."""
+    inside = sum(s.topic_name == topic for n in nodes for s in n.subscriptions)
+    local = intra_process.active()
+    if local is not None and topic in local.topics:
+        inside += len(local.readers[topic])
+    return publisher.get_subscription_count() - inside
+
+
+def unwatched(nodes: list[Node], robot: Node, count: int) -> list[str]:
+    """The watched outputs of ``robot`` with fewer than ``count`` readers outside ``nodes``."""
+    return [topic for topic, attr in WATCHED_OUTPUTS
+            if hasattr(robot, attr) and readers_outside(nodes, getattr(robot, attr), topic) < count]
+
+
 def wait_for_monitors(names: list[str], count: int, timeout: float) -> Callable[[int, list[Node], Executor], None]:
     """The ``before`` hook of run_nodes for the nodes ``names``: hold the learner back until
-    ``count`` readers matched the robot's odometry (or ``timeout`` s passed, with a warning)."""
+    ``count`` readers outside the container matched each of the robot's watched outputs (or
+    ``timeout`` s passed, with a warning)."""
 
     def before(k: int, nodes: list[Node], executor: Executor) -> None:
         robot = next((n for n in nodes if hasattr(n, "pub_odom")), None)
         if count <= 0 or names[k] != "learner" or robot is None:
             return
         deadline = time.monotonic() + timeout
-        while robot.pub_odom.get_subscription_count() < count and time.monotonic() < deadline:
+        while unwatched(nodes, robot, count) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        matched = robot.pub_odom.get_subscription_count()
-        if matched < count:
-            robot.get_logger().warning(f"{contract.ODOMETRY} has {matched} of {count} subscribers after {timeout} s; "
-                                       "starting the learner anyway")
+        missing = unwatched(nodes, robot, count)
+        if missing:
+            robot.get_logger().warning(f"{', '.join(missing)} lack {count} subscribers outside the container after "
+                                       f"{timeout} s; starting the learner anyway")
 
     return before
 
