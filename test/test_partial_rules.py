@@ -312,7 +312,8 @@ def test_invalid_configuration_is_refused() -> None:
     ("forget", -1, 0), ("forget", 1.5, 1), ("retry_check", -1, 0), ("retry_check", 1.5, 0),
     ("retry_below", math.inf, -1e300), ("retry_below", math.nan, 0.0), ("retry_turnover", 0, 1),
     ("retry_turnover", 2.5, 1), ("retry_limit", -1, 0), ("retry_limit", 1.5, 0), ("replay", -1, 0), ("replay", 1.5, 0),
-    ("replay_window", 0, 1), ("replay_window", 2.5, 1)])
+    ("replay_window", 0, 1), ("replay_window", 2.5, 1), ("replay_focus", 1.01, 1.0),
+    ("replay_focus", -0.01, 0.0), ("replay_focus", math.nan, 0.0)])
 def test_each_configuration_check_refuses_its_field_with_its_own_message_and_keeps_its_edge(field, bad, edge) -> None:
     with pytest.raises(ValueError, match=rf"invalid PRConfig \{{.*\}}: {field} must be [^;]*$"):
         PRConfig(**{field: bad})
@@ -685,6 +686,48 @@ def test_a_replayed_transition_of_a_recording_keeps_its_next_action_and_bad_inpu
     learner.learn(f, a, r, nf, next_action=5)
     assert learner.replay_next_action[0] == 5 and learner.replay_action[0] == a and learner.replay_reward[0] == r
     assert np.array_equal(learner.replay_features[0], f) and np.array_equal(learner.replay_next[0], nf)
+
+
+def test_a_transition_is_marked_by_whether_its_latest_update_erred() -> None:
+    """A fresh learner's winner is the empty rule (q 0): a reward of 50 misses it by more than
+    delta, a reward of 0 (target 0) does not. The mark follows the row's latest update."""
+    learner = PartialRuleLearner(24, 6, np.random.default_rng(3), PRConfig(replay=1, replay_window=4, cover=0,
+                                                                           replay_focus=0.5))
+    (f, a, _r, nf), = _random_transitions(1)
+    learner.learn(f, a, 0.0, np.zeros(24, dtype=bool))
+    assert learner.replay_erred[0] == np.False_
+    learner.learn(f, (a + 1) % 64, 50.0, nf)
+    assert learner.replay_erred[1] == np.True_
+    assert learner.values_stored == PartialRuleLearner(24, 6, np.random.default_rng(3), PRConfig(
+        replay=1, replay_window=4)).values_stored + 4  # one value more per remembered transition
+
+
+@pytest.mark.parametrize("focus", [0.0, 0.5, 1.0])
+def test_replay_focus_draws_that_share_from_the_erring_transitions(focus: float) -> None:
+    """Rows 0-9 remembered, row 7 alone marked: about ``focus`` of the draws (plus the uniform
+    draws' tenth of the rest) go to row 7; with no row marked every draw is uniform."""
+    learner = PartialRuleLearner(24, 6, np.random.default_rng(4), PRConfig(replay=1, replay_window=10,
+                                                                           replay_focus=focus))
+    learner.transitions = 10
+    learner.replay_erred[7] = True
+    draws = np.array([learner._drawn() for _ in range(4000)])
+    assert set(draws.tolist()) <= set(range(10))
+    assert abs(np.mean(draws == 7) - (focus + (1 - focus) / 10)) < 0.03
+    learner.replay_erred[:] = False
+    assert abs(np.mean(np.array([learner._drawn() for _ in range(4000)]) == 7) - 0.1) < 0.03
+    learner.transitions = 3  # only the rows filled so far
+    learner.replay_erred[7] = True  # a row not yet filled is not drawn
+    assert set(learner._drawn() for _ in range(300)) == {0, 1, 2}
+
+
+def test_without_focus_the_replay_makes_no_extra_draw() -> None:
+    """replay_focus 0 leaves the replay's draws (and so the runs) as before the option."""
+    plain = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0)).learner
+    focused_off = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0, replay_focus=0.0)).learner
+    focused = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0, replay_focus=0.5)).learner
+    assert np.array_equal(plain.q, focused_off.q) and plain.rng.bit_generator.state == focused_off.rng.bit_generator.state
+    assert plain.replay_erred.any()  # the marks are kept either way
+    assert plain.rng.bit_generator.state != focused.rng.bit_generator.state
 
 
 def test_without_replay_the_learner_keeps_no_memory_and_counts_each_transition_once() -> None:

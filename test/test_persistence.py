@@ -301,6 +301,7 @@ DAMAGES = [
     ("pr", _meta(retry_erring=1.5), r"retry_erring missing or outside \[0, 1\]"),
     ("pr", lambda a, m: m.pop("retry_erring"), r"retry_erring missing or outside \[0, 1\]"),
     ("pr_replay", _drop("replay_reward"), "array 'replay_reward' missing"),
+    ("pr_replay", _drop("replay_erred"), "array 'replay_erred' missing"),
     ("pr_replay", _reshape("replay_features"), r"array 'replay_features' has shape \(49, 24\), expected \(50, 24\)"),
     ("pr_replay", _set("replay_action", 3, 64), "remembered actions outside the actions"),
     ("pr_replay", _set("replay_action", 3, -1), "remembered actions outside the actions"),

@@ -166,7 +166,7 @@ def _build_pv(meta: dict, arrays: dict) -> PartialViewLearner:
 #: The arrays that are a partial-rule learner's whole state.
 PR_ARRAYS = ("view", "support", "care", "val", "in_use", "q", "e", "i", "uses", "r", "seen_step", "seen_descend",
              "wins", "last_win", "created", "idle", "replay_features", "replay_next", "replay_action",
-             "replay_next_action", "replay_reward")
+             "replay_next_action", "replay_reward", "replay_erred")
 
 
 def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:

@@ -248,6 +248,14 @@ class PRConfig:
     replay_window: int = 1000
     """How many of the latest transitions ``replay`` draws from (its memory: five values each,
     the two situations, the two actions and the reward)."""
+    replay_focus: float = 0.0
+    """Probability that a replay draw comes from the remembered transitions whose latest update
+    made the winner err by more than delta (the search's news), uniformly among them, when there
+    are any; otherwise the draw is uniform over the window (0: always uniform, no extra draw). It
+    costs one value more per remembered transition (the mark). Off: on the tuning seeds 0.5 with
+    ``credit_per_slot`` 11 keeps every seed on the tripod at K = 0 with the 22.5 crossing at 9,300,
+    but loses one at K = 6, rate 0.9 (23.65) and one at K = 100 (23.62; docs/algorithm.md, "A
+    replay focused on erring transitions (session 42)")."""
 
     def __post_init__(self) -> None:
         check_config(self, {
@@ -279,6 +287,7 @@ class PRConfig:
             "forget must be an integer >= 0": isinstance(self.forget, int) and self.forget >= 0,
             "replay must be an integer >= 0": isinstance(self.replay, int) and self.replay >= 0,
             "replay_window must be an integer >= 1": isinstance(self.replay_window, int) and self.replay_window >= 1,
+            "replay_focus must be in [0, 1]": 0.0 <= self.replay_focus <= 1.0,
         })
 
 
@@ -355,6 +364,7 @@ class PartialRuleLearner:
         self.replay_action = np.zeros(window, dtype=np.int64)
         self.replay_next_action = np.full(window, -1, dtype=np.int64)  # -1: bootstrap on the best action
         self.replay_reward = np.zeros(window)
+        self.replay_erred = np.zeros(window, dtype=bool)  # the row's latest update erred (replay_focus)
         self.transitions = 0  # transitions the learner was given (replays not counted)
         self._rebuild_index()  # the packed masks and the rule keys (none yet)
         self._version = 0  # bumped whenever a rule or its statistics change (invalidates _cache)
@@ -401,8 +411,10 @@ class PartialRuleLearner:
         slot with ``credit_vetoes`` or ``guard_early`` (r), and one with ``forget`` (idle). As in the
         paper's accounting for views, the rules' features and commands are not counted. With
         ``replay``, five values per remembered transition (the two situations' masks, as the support
-        mask, the two actions and the reward)."""
-        return (10 + int(self._tracks_reward) + int(self.config.forget > 0)) * self.capacity + 5 * len(self.replay_action)
+        mask, the two actions and the reward), six with ``replay_focus`` (its mark)."""
+        per_transition = 5 + int(self.config.replay_focus > 0)
+        return ((10 + int(self._tracks_reward) + int(self.config.forget > 0)) * self.capacity
+                + per_transition * len(self.replay_action))
 
     @property
     def _tracks_reward(self) -> bool:
@@ -652,21 +664,33 @@ class PartialRuleLearner:
             raise ValueError(f"reward must be finite, got {reward!r}")
         if next_action is not None:
             next_action = check_action(next_action, self.n_actions)
-        self._learn(features, a, float(reward), next_features, next_action)
+        erred = self._learn(features, a, float(reward), next_features, next_action)
         self.transitions += 1
         if self.config.replay:
-            self._remember(features, a, float(reward), next_features, next_action)
+            self._remember(features, a, float(reward), next_features, next_action, erred)
             if not self._late():
                 for _ in range(self.config.replay):
-                    self._learn(*self._recalled(int(self.rng.integers(min(self.transitions, len(self.replay_action))))))
+                    k = self._drawn()
+                    self.replay_erred[k] = self._learn(*self._recalled(k))
 
     def _remember(self, features: np.ndarray, a: int, reward: float, next_features: np.ndarray,
-                  next_action: "int | None") -> None:
+                  next_action: "int | None", erred: bool) -> None:
         """Keep a transition for the replay, in place of the oldest once the window is full."""
         k = (self.transitions - 1) % len(self.replay_action)
         self.replay_features[k], self.replay_next[k] = features, next_features
         self.replay_action[k], self.replay_reward[k] = a, reward
         self.replay_next_action[k] = -1 if next_action is None else next_action
+        self.replay_erred[k] = erred
+
+    def _drawn(self) -> int:
+        """The row of the replay memory to learn again: with probability ``replay_focus`` one whose
+        latest update erred (when any), else any row filled so far."""
+        filled = min(self.transitions, len(self.replay_action))
+        if self.config.replay_focus:
+            erring = np.flatnonzero(self.replay_erred[:filled])
+            if len(erring) and self.rng.random() < self.config.replay_focus:
+                return int(erring[self.rng.integers(len(erring))])
+        return int(self.rng.integers(filled))
 
     def _recalled(self, k: int) -> tuple[np.ndarray, int, float, np.ndarray, "int | None"]:
         """The transition in row ``k`` of the replay memory, as :meth:`_learn` takes it."""
@@ -675,8 +699,8 @@ class PartialRuleLearner:
                 None if following < 0 else following)
 
     def _learn(self, features: np.ndarray, a: int, reward: float, next_features: np.ndarray,
-               next_action: "int | None") -> None:
-        """One update from a checked transition (a step's, or a replayed one)."""
+               next_action: "int | None") -> bool:
+        """One update from a checked transition (a step's, or a replayed one); whether its winner erred."""
         cfg = self.config
         w = self.winner(features, a)
         late = self._late()
@@ -732,6 +756,7 @@ class PartialRuleLearner:
             self._generate(agree, q_old, c_old, target)
         if fading:
             self._fade(ranked, agree)
+        return erred
 
     def _fade(self, competing: np.ndarray, updated: np.ndarray) -> None:
         """Count a visit without an update for the ``competing`` rules not among the ``updated``
