@@ -3,6 +3,7 @@ and the pinned run of the paper's `pv`, which `pr` must not move."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -720,14 +721,18 @@ def test_replay_focus_draws_that_share_from_the_erring_transitions(focus: float)
     assert set(learner._drawn() for _ in range(300)) == {0, 1, 2}
 
 
-def test_without_focus_the_replay_makes_no_extra_draw() -> None:
-    """replay_focus 0 leaves the replay's draws (and so the runs) as before the option."""
+def test_without_focus_a_replay_draw_is_the_one_uniform_draw_of_before_the_option() -> None:
+    """With replay_focus 0 a row is drawn by one rng.integers over the rows filled, the replay's
+    draw before the option (so the runs are those of before); the marks are kept either way, and
+    a focus changes the run."""
     plain = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0)).learner
-    focused_off = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0, replay_focus=0.0)).learner
     focused = run("pr", 5, 400, pr_config=PRConfig(credit_per_slot=1.0, replay_focus=0.5)).learner
-    assert np.array_equal(plain.q, focused_off.q) and plain.rng.bit_generator.state == focused_off.rng.bit_generator.state
-    assert plain.replay_erred.any()  # the marks are kept either way
+    assert plain.replay_erred.any()
     assert plain.rng.bit_generator.state != focused.rng.bit_generator.state
+    before = copy.deepcopy(plain.rng)
+    filled = min(plain.transitions, len(plain.replay_action))
+    assert [plain._drawn() for _ in range(50)] == [int(before.integers(filled)) for _ in range(50)]
+    assert plain.rng.bit_generator.state == before.bit_generator.state
 
 
 def test_without_replay_the_learner_keeps_no_memory_and_counts_each_transition_once() -> None:
