@@ -240,10 +240,10 @@ class PRConfig:
     none). The phase's length counts updates, so with 1 it ends after half as many of the robot's
     steps (with ``credit_per_slot`` 12: 9,000 of 18,000 at K = 0). The search for the gait is what
     costs the online reward (about -20 a step while it runs), and re-learning recent transitions
-    finds the tripod in half the robot's steps: the default since session 41 (tuning seeds, 50,000 steps: the 22.5 crossing at 8,600
-    instead of 16,100 at K = 0, 10,400 instead of 19,900 at K = 6, 13,600 instead of 26,200 at
-    K = 100; finals 24.08, 24.20, 23.88 against 24.49, 24.38, 23.74), where the same halved schedule
-    without replay walks 2 tripod seeds of 20 (docs/algorithm.md, "A replay of recent transitions
+    finds the tripod in half the robot's steps: the default since session 41 (tuning seeds, 50,000
+    steps: the 22.5 crossing at 8,600 instead of 16,100 at K = 0, 10,400 instead of 19,900 at K = 6,
+    13,600 instead of 26,200 at K = 100; finals 24.08, 24.20, 23.88 against 24.49, 24.38, 23.74),
+    where the same halved schedule without replay walks 2 tripod seeds of 20 (docs/algorithm.md, "A replay of recent transitions
     in the turnover phase (session 41)")."""
     replay_window: int = 1000
     """How many of the latest transitions ``replay`` draws from (its memory: five values each,
