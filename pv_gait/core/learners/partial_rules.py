@@ -152,7 +152,7 @@ class PRConfig:
     final within 0.1 of it; 20,000 loses a tripod seed at K = 100, 15,000 one at K = 6 and two at
     rate 0.9 (docs/algorithm.md, "The decision (session 27)"; the schedule itself: "Keeping the rules
     that decide")."""
-    credit_per_slot: float = 12.0
+    credit_per_slot: float = 11.75
     """With a value above 0 the turnover phase lasts this many updates per rule slot, at most
     ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots))
     updates (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
@@ -163,7 +163,11 @@ class PRConfig:
     12 gives 18,000 updates at K = 0 (9,000 of the robot's steps) and 22,500 at K = 6; K = 100
     stays at 25,000. On the tuning seeds it walks every seed of every arm, where 10 left one
     off the tripod at K = 0 (docs/algorithm.md, "A longer turnover with the replay (session
-    42)"). 0: ``credit_after`` alone."""
+    42)"). 11.75 (17,625 updates, 8,812 steps, at K = 0; 22,031 at K = 6), the default since
+    session 43, brings the credit before robot step 9,000, which a 22.5 crossing by 10,000
+    needs (it comes about 970 steps after the credit), and still walks every tuning seed of
+    every arm (docs/algorithm.md, "A turnover that ends before step 9,000 (session 43)").
+    0: ``credit_after`` alone."""
 
     settle_rate: float = 0.0
     """Also start the credit modes above, before ``credit_after``, once the learner has settled: once
@@ -238,7 +242,7 @@ class PRConfig:
     """During the turnover phase, after each step, re-learn this many transitions drawn uniformly
     from the last ``replay_window`` (the step's own included), each an update like the step's (0:
     none). The phase's length counts updates, so with 1 it ends after half as many of the robot's
-    steps (with ``credit_per_slot`` 12: 9,000 of 18,000 at K = 0). The search for the gait is what
+    steps (with ``credit_per_slot`` 11.75: 8,812 of 17,625 at K = 0). The search for the gait is what
     costs the online reward (about -20 a step while it runs), and re-learning recent transitions
     finds the tripod in half the robot's steps: the default since session 41 (tuning seeds, 50,000
     steps: the 22.5 crossing at 8,600 instead of 16,100 at K = 0, 10,400 instead of 19,900 at K = 6,
