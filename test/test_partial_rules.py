@@ -311,7 +311,7 @@ def test_invalid_configuration_is_refused() -> None:
     ("settle_window", 1.5, 1), ("late_explore", 1.01, 1.0), ("late_explore", -0.01, 0.0),
     ("explore_from", 1.01, 1.0), ("explore_from", -0.01, 0.0), ("new_rule_credit", -0.1, 0.0),
     ("forget", -1, 0), ("forget", 1.5, 1), ("retry_check", -1, 0), ("retry_check", 1.5, 0),
-    ("retry_below", math.inf, -1e300), ("retry_below", math.nan, 0.0), ("retry_turnover", 0, 1),
+    ("retry_below", math.inf, -1e300), ("retry_below", math.nan, 0.0), ("retry_turnover", -1, 0),
     ("retry_turnover", 2.5, 1), ("retry_limit", -1, 0), ("retry_limit", 1.5, 0), ("replay", -1, 0), ("replay", 1.5, 0),
     ("replay_window", 0, 1), ("replay_window", 2.5, 1), ("replay_focus", 1.01, 1.0),
     ("replay_focus", -0.01, 0.0), ("replay_focus", math.nan, 0.0)])
@@ -645,6 +645,40 @@ def _random_transitions(n: int, seed: int = 0) -> list[tuple[np.ndarray, int, fl
     rng = np.random.default_rng(seed)
     situations = rng.random((n + 1, 24)) < 0.5
     return [(situations[k], k, float(rng.choice([-50.0, 0.0, 50.0])), situations[k + 1]) for k in range(n)]
+
+
+@pytest.mark.parametrize("restart", [False, True])
+def test_a_renewal_with_retry_restart_empties_the_pool_but_the_initial_rules_and_keeps_the_replay(restart) -> None:
+    """With ``retry_restart`` the renewal leaves only the initial rules (their statistics as they
+    were), counted as removed; the replay memory, the transitions and the recent reward stay, and
+    learning goes on from there. Without it the pool is kept. ``retry_turnover`` 0 renews for as
+    long as the first phase (credit_after 1,000 here)."""
+    cfg = PRConfig(credit_after=1000, credit_per_slot=0.0, retry_check=50, retry_below=1000.0, retry_turnover=0,
+                   retry_restart=restart, leg_rules=True)
+    learner = PartialRuleLearner(24, 6, np.random.default_rng(0), cfg)
+    transitions = _random_transitions(60)
+    for t in transitions[:40]:
+        learner.learn(*t)  # 80 updates with the replay: still in the first turnover
+    n, rules, removed = learner._n_initial, learner.n_rules, learner.rules_removed
+    initial = [stat[:n].copy() for stat in (learner.q, learner.e, learner.i, learner.uses, learner.care, learner.val)]
+    replay = copy.deepcopy((learner.replay_features, learner.replay_next, learner.replay_action, learner.replay_reward))
+    assert n == 13 and rules > n
+    learner.steps = 1050  # 50 updates into the credit phase: the check
+    learner._check_retry(0.0)
+    assert learner.retries == 1 and learner.credit_from == 1050 + 1000 and not learner._late()
+    if restart:
+        assert learner.n_rules == n and learner.rules_removed == removed + rules - n
+        assert sorted(learner._keys.values()) == list(range(n)) and learner.active(transitions[40][0]).max() < n
+        for before, stat in zip(initial, (learner.q, learner.e, learner.i, learner.uses, learner.care, learner.val)):
+            assert np.array_equal(before, stat[:n])
+    else:
+        assert learner.n_rules == rules and learner.rules_removed == removed
+    assert all(np.array_equal(a, b) for a, b in zip(replay, (learner.replay_features, learner.replay_next,
+                                                             learner.replay_action, learner.replay_reward)))
+    assert learner.transitions == 40
+    for t in transitions[40:]:
+        learner.learn(*t)
+    assert learner.n_rules > n and learner.transitions == 60
 
 
 def test_replay_learns_a_remembered_transition_as_an_update_like_the_steps_own() -> None:

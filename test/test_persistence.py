@@ -58,6 +58,9 @@ def _same(a, b) -> bool:
     ("pr", 800, {"pr_config": PRConfig(forget=5, guard_early=True, new_rule_credit=0.1)}),  # idle and r learned
     ("pr", 800, {"pr_config": PRConfig(credit_per_slot=0.5)}),  # the credit from step 750 (1,500 slots)
     ("pr", 800, {"pr_config": PRConfig(replay=1, replay_window=300)}),  # remembered transitions, the window wrapped
+    # A renewal that emptied the pool (at update 300) and renews for as long as the first phase.
+    ("pr", 800, {"pr_config": PRConfig(credit_after=200, credit_per_slot=0.0, retry_check=100, retry_below=1000.0,
+                                       retry_turnover=0, retry_restart=True)}),
     ("qlearning", 800, {"q_config": QConfig(alpha=0.3, epsilon=0.2, gamma=0.8)})])
 def test_a_checkpoint_restores_every_attribute_of_the_learner(tmp_path, algorithm, steps, kwargs):
     """Every attribute -- statistics, parents, creation errors, scores, the redundancy cache,

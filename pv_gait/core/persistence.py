@@ -214,8 +214,8 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     credit_from, retry_erring = meta.get("credit_from"), meta.get("retry_erring")
     _need(isinstance(credit_from, int) and not isinstance(credit_from, bool), "credit_from missing or not a step")
     _need(retries > 0 or credit_from == learner.turnover_steps, "credit_from moved without a renewal")
-    earliest = learner.turnover_steps + retries * (config.retry_check + config.retry_turnover)  # a check per phase
-    _need(retries == 0 or (config.retry_check > 0 and earliest <= credit_from <= learner.steps + config.retry_turnover),
+    earliest = learner.turnover_steps + retries * (config.retry_check + learner.renewal_steps)  # a check per phase
+    _need(retries == 0 or (config.retry_check > 0 and earliest <= credit_from <= learner.steps + learner.renewal_steps),
           "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
     _need(isinstance(retry_erring, (int, float)) and 0.0 <= retry_erring <= 1.0, "retry_erring missing or outside [0, 1]")
     learner.credit_from, learner.retry_erring = credit_from, float(retry_erring)

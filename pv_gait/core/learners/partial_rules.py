@@ -223,7 +223,14 @@ class PRConfig:
     retry_below: float = 20.0
     """The recent reward below which ``retry_check`` renews the turnover (the tripod's is about 24.5)."""
     retry_turnover: int = 10000
-    """Length (steps) of a renewed turnover phase."""
+    """Length (steps) of a renewed turnover phase (0: as long as the first one,
+    :attr:`PartialRuleLearner.turnover_steps`)."""
+    retry_restart: bool = False
+    """A renewal also empties the rule pool but for the initial rules, so the renewed turnover
+    searches afresh (the replay memory and the counters stay). Without it a renewal keeps the
+    pool, and the confident rules of the gait it keeps keep it: on the tuning seeds seed 118 at
+    ``credit_per_slot`` 11 renewed and kept a wrong gait (13.43), and with the pool emptied it
+    walks the tripod (24.15; docs/algorithm.md, "A renewal that searches afresh (session 43)")."""
     retry_trend: bool = False
     """Check the credit phase every ``retry_check`` steps, not only once, and leave to ramp a learner
     whose erring (the fraction of recent steps whose winner erred by more than delta) is still
@@ -281,8 +288,8 @@ class PRConfig:
             "settle_window must be an integer >= 1": isinstance(self.settle_window, int) and self.settle_window >= 1,
             "retry_check must be an integer >= 0": isinstance(self.retry_check, int) and self.retry_check >= 0,
             "retry_below must be finite": math.isfinite(self.retry_below),
-            "retry_turnover must be an integer >= 1": (isinstance(self.retry_turnover, int)
-                                                       and self.retry_turnover >= 1),
+            "retry_turnover must be an integer >= 0": (isinstance(self.retry_turnover, int)
+                                                       and self.retry_turnover >= 0),
             "retry_limit must be an integer >= 0": isinstance(self.retry_limit, int) and self.retry_limit >= 0,
             "retry_settled must be in [0, 1]": 0.0 <= self.retry_settled <= 1.0,
             "late_explore must be in [0, 1]": 0.0 <= self.late_explore <= 1.0,
@@ -384,6 +391,7 @@ class PartialRuleLearner:
         self.turnover_steps = config.credit_after  # the first turnover phase's length
         if config.credit_per_slot > 0.0:
             self.turnover_steps = min(config.credit_after, round(config.credit_per_slot * mu))
+        self.renewal_steps = config.retry_turnover or self.turnover_steps  # a renewed turnover's length
         self.credit_from = self.turnover_steps  # the step at which the current (or the next) credit phase starts
         self.retry_erring = 1.0  # erring at the previous check of the credit phase (or at its start)
         self._untested_bits = pack_features(np.ones(n_features, dtype=bool))  # a new rule's support, packed
@@ -784,7 +792,21 @@ class PartialRuleLearner:
         self.retry_erring = self.erring
         if self.recent_reward < cfg.retry_below and not ramping:
             self.retries += 1
-            self.credit_from = self.steps + cfg.retry_turnover
+            self.credit_from = self.steps + self.renewal_steps
+            if cfg.retry_restart:
+                self._restart()
+
+    def _restart(self) -> None:
+        """Empty the rule pool but for the initial rules (``retry_restart``): the renewed turnover
+        starts its search from the empty rule, as the first one did."""
+        n = self._n_initial
+        self.rules_removed += int(self.in_use[n:].sum())
+        for stat in (self.q, self.e, self.i, self.uses, self.r, self.seen_step, self.seen_descend, self.wins,
+                     self.last_win, self.created, self.idle, self.care, self.val):
+            stat[n:] = 0
+        self.view[n:], self.support[n:], self.in_use[n:] = False, True, False
+        self._rebuild_index()
+        self._version += 1
 
     @property
     def _postponed(self) -> int:
