@@ -650,8 +650,8 @@ def _random_transitions(n: int, seed: int = 0) -> list[tuple[np.ndarray, int, fl
 @pytest.mark.parametrize("restart", [False, True])
 def test_a_renewal_with_retry_restart_empties_the_pool_but_the_initial_rules_and_keeps_the_replay(restart) -> None:
     """With ``retry_restart`` the renewal leaves only the initial rules (their statistics as they
-    were), counted as removed; the replay memory, the transitions and the recent reward stay, and
-    learning goes on from there. Without it the pool is kept. ``retry_turnover`` 0 renews for as
+    were), counted as removed; the replay memory and the transitions stay, and learning goes on
+    from there. Without it the pool is kept. ``retry_turnover`` 0 renews for as
     long as the first phase (credit_after 1,000 here)."""
     cfg = PRConfig(credit_after=1000, credit_per_slot=0.0, retry_check=50, retry_below=1000.0, retry_turnover=0,
                    retry_restart=restart, leg_rules=True)

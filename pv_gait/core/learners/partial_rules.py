@@ -166,7 +166,8 @@ class PRConfig:
     42)"). 11.75 (17,625 updates, 8,812 steps, at K = 0; 22,031 at K = 6), the default since
     session 43, brings the credit before robot step 9,000, which a 22.5 crossing by 10,000
     needs (it comes about 970 steps after the credit), and still walks every tuning seed of
-    every arm (docs/algorithm.md, "A turnover that ends before step 9,000 (session 43)").
+    every arm; on the reported seeds it walks 17 of 20, where 12 walked 19 (docs/algorithm.md,
+    "A turnover that ends before step 9,000 (session 43)").
     0: ``credit_after`` alone."""
 
     settle_rate: float = 0.0
