@@ -215,18 +215,21 @@ class PRConfig:
     """The fraction of the turnover phase (``credit_after`` steps) after which the guesses are shrunk
     by ``late_explore`` (or once settled): 1, at its end, with the credit; below 1, before the
     credit starts."""
-    retry_check: int = 0
+    retry_check: int = 3000
     """A renewed turnover for a learner that has not found a gait: if, this many steps after a credit
     phase started, the learner's recent reward (an exponential average over ``settle_window`` steps)
     is below ``retry_below``, the turnover phase starts again for ``retry_turnover`` steps, then the
     credit again, with the same check (0: never). Acts on ``credit_after``'s schedule, not on
-    ``settle_rate``'s."""
+    ``settle_rate``'s. 3,000 with ``retry_restart`` since session 43, a safety net: on the tuning
+    seeds no seed of any arm renews at the defaults (every arm's runs are the same as without),
+    and at ``credit_per_slot`` 11 it brings seed 118 to the tripod (20/20 against 19/20;
+    docs/algorithm.md, "A renewal that searches afresh (session 43)")."""
     retry_below: float = 20.0
     """The recent reward below which ``retry_check`` renews the turnover (the tripod's is about 24.5)."""
-    retry_turnover: int = 10000
+    retry_turnover: int = 0
     """Length (steps) of a renewed turnover phase (0: as long as the first one,
-    :attr:`PartialRuleLearner.turnover_steps`)."""
-    retry_restart: bool = False
+    :attr:`PartialRuleLearner.turnover_steps`; 10,000 until session 43)."""
+    retry_restart: bool = True
     """A renewal also empties the rule pool but for the initial rules, so the renewed turnover
     searches afresh (the replay memory and the counters stay). Without it a renewal keeps the
     pool, and the confident rules of the gait it keeps keep it: on the tuning seeds seed 118 at
