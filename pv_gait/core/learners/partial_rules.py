@@ -234,7 +234,8 @@ class PRConfig:
     searches afresh (the replay memory and the counters stay). Without it a renewal keeps the
     pool, and the confident rules of the gait it keeps keep it: on the tuning seeds seed 118 at
     ``credit_per_slot`` 11 renewed and kept a wrong gait (13.43), and with the pool emptied it
-    walks the tripod (24.15; docs/algorithm.md, "A renewal that searches afresh (session 43)")."""
+    walks the tripod (24.15; docs/algorithm.md, "A renewal that searches afresh (session 43)").
+    On by default since session 43, with ``retry_check`` 3,000."""
     retry_trend: bool = False
     """Check the credit phase every ``retry_check`` steps, not only once, and leave to ramp a learner
     whose erring (the fraction of recent steps whose winner erred by more than delta) is still
