@@ -216,7 +216,7 @@ def _build_pr(meta: dict, arrays: dict) -> PartialRuleLearner:
     _need(retries > 0 or credit_from == learner.turnover_steps, "credit_from moved without a renewal")
     earliest = learner.turnover_steps + retries * (config.retry_check + learner.renewal_steps)  # a check per phase
     _need(retries == 0 or (config.retry_check > 0 and earliest <= credit_from <= learner.steps + learner.renewal_steps),
-          "more retries than the run's steps allow")  # credit_from - retry_turnover: the last renewal's step
+          "more retries than the run's steps allow")  # credit_from - renewal_steps: the last renewal's step
     _need(isinstance(retry_erring, (int, float)) and 0.0 <= retry_erring <= 1.0, "retry_erring missing or outside [0, 1]")
     learner.credit_from, learner.retry_erring = credit_from, float(retry_erring)
     transitions = meta.get("transitions")

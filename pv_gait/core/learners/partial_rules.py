@@ -803,14 +803,12 @@ class PartialRuleLearner:
 
     def _restart(self) -> None:
         """Empty the rule pool but for the initial rules (``retry_restart``): the renewed turnover
-        starts its search from the empty rule, as the first one did."""
+        starts its search from the empty rule, as the first one did. As :meth:`_evict`, it frees
+        the slots only: :meth:`_add` sets every array of a slot it fills."""
         n = self._n_initial
         self.rules_removed += int(self.in_use[n:].sum())
-        for stat in (self.q, self.e, self.i, self.uses, self.r, self.seen_step, self.seen_descend, self.wins,
-                     self.last_win, self.created, self.idle, self.care, self.val):
-            stat[n:] = 0
-        self.view[n:], self.support[n:], self.in_use[n:] = False, True, False
-        self._rebuild_index()
+        self.in_use[n:] = False
+        self._rebuild_index()  # the keys of the rules in use, and the relevance order afresh
         self._version += 1
 
     @property
