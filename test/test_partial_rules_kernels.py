@@ -18,8 +18,8 @@ from pv_gait.core.task import TaskConfig
 # rules (leg_rules) and find_action, proportional confidence, support narrowed on hits only, r, alpha.
 # The later squared_error branch has no numpy twin; test_partial_rule_statistics checks it by hand.
 # They were recorded with the defaults of then: the seed paper's discount 0.9, the paper's guess throughout,
-# no fading, the mean |error|, no replay.
-THEN = dict(gamma=0.9, late_explore=1.0, forget=0, squared_error=False, replay=0)
+# no fading, the mean |error|, no replay, two joins per erring step.
+THEN = dict(gamma=0.9, late_explore=1.0, forget=0, squared_error=False, replay=0, tau=2)
 BEFORE_THE_KERNELS = {
     "defaults": (dict(seed=100, steps=2500, pr_config=PRConfig(**THEN)), -65776.85253085115),
     "6 irrelevant features at rate 0.9": (

@@ -70,8 +70,14 @@ class PRConfig:
     generated at most steps and the pool turns over every few hundred steps, which forgets the
     confident early estimates that otherwise lock the learner out of the tripod (docs/algorithm.md,
     "The searched defaults")."""
-    tau: int = 2
-    """Maximum number of rules generated per wrong prediction (the seed paper's 3; 2 from the search)."""
+    tau: int = 1
+    """Maximum number of rules generated per wrong prediction (the seed paper's 3; 2 from the search).
+    1 since session 44, with ``credit_per_slot`` 10: one join per erring step makes the search
+    keep the tripod at shorter turnovers (tuning seeds, K = 0, 15,000 steps, no renewal: seeds off
+    the tripod after the credit 0 against 4 at ``credit_per_slot`` 8, 2 against 8 at 7, 0 against
+    1 at 9 to 11; 50,000 steps with the renewal at 10: 24.29, 20/20, 22.5 at 8,600 with no seed
+    renewed, against 24.35 with three renewed; docs/algorithm.md, "One join per erring step and a
+    turnover of 10 per slot (session 44)")."""
     mu: int = 1500
     """Maximum number of rules (ten values each: 15,000 values, within pv's 23,808; the search's
     1,500 walks more seeds than 2,380: eviction is what makes it forget)."""
@@ -152,7 +158,7 @@ class PRConfig:
     final within 0.1 of it; 20,000 loses a tripod seed at K = 100, 15,000 one at K = 6 and two at
     rate 0.9 (docs/algorithm.md, "The decision (session 27)"; the schedule itself: "Keeping the rules
     that decide")."""
-    credit_per_slot: float = 11.75
+    credit_per_slot: float = 10.0
     """With a value above 0 the turnover phase lasts this many updates per rule slot, at most
     ``credit_after``: the credit starts after min(credit_after, round(credit_per_slot x slots))
     updates (:attr:`PartialRuleLearner.turnover_steps`), so a pool that grows with the features
@@ -167,7 +173,11 @@ class PRConfig:
     session 43, brings the credit before robot step 9,000, which a 22.5 crossing by 10,000
     needs (it comes about 970 steps after the credit), and still walks every tuning seed of
     every arm; on the reported seeds it walks 17 of 20, where 12 walked 19 (docs/algorithm.md,
-    "A turnover that ends before step 9,000 (session 43)").
+    "A turnover that ends before step 9,000 (session 43)"). 10 (15,000 updates, 7,500 steps, at
+    K = 0; 18,750 at K = 6) with ``tau`` 1, the default since session 44: the middle of the range
+    8-11.75 in which tau 1 left no tuning seed off the tripod, so that its neighbours 9 and 11
+    pass too (docs/algorithm.md, "One join per erring step and a turnover of 10 per slot
+    (session 44)").
     0: ``credit_after`` alone."""
 
     settle_rate: float = 0.0
@@ -254,7 +264,7 @@ class PRConfig:
     """During the turnover phase, after each step, re-learn this many transitions drawn uniformly
     from the last ``replay_window`` (the step's own included), each an update like the step's (0:
     none). The phase's length counts updates, so with 1 it ends after half as many of the robot's
-    steps (with ``credit_per_slot`` 11.75: 8,812 of 17,625 at K = 0). The search for the gait is what
+    steps (with ``credit_per_slot`` 10: 7,500 of 15,000 at K = 0). The search for the gait is what
     costs the online reward (about -20 a step while it runs), and re-learning recent transitions
     finds the tripod in half the robot's steps: the default since session 41 (tuning seeds, 50,000
     steps: the 22.5 crossing at 8,600 instead of 16,100 at K = 0, 10,400 instead of 19,900 at K = 6,
