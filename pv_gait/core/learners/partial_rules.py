@@ -75,7 +75,7 @@ class PRConfig:
     1 since session 44, with ``credit_per_slot`` 10: one join per erring step makes the search
     keep the tripod at shorter turnovers (tuning seeds, K = 0, 15,000 steps, no renewal: seeds off
     the tripod after the credit 0 against 4 at ``credit_per_slot`` 8, 2 against 8 at 7, 0 against
-    1 at 9 to 11; 50,000 steps with the renewal at 10: 24.29, 20/20, 22.5 at 8,600 with no seed
+    1 at 9 and 10; 50,000 steps with the renewal at 10: 24.29, 20/20, 22.5 at 8,600 with no seed
     renewed, against 24.35 with three renewed; docs/algorithm.md, "One join per erring step and a
     turnover of 10 per slot (session 44)")."""
     mu: int = 1500
